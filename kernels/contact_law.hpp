@@ -1,0 +1,120 @@
+// Linear spring-dashpot contact law with tangential memory, Section II B of the
+// paper, eq. (5)-(8), and the rolling-friction torque of Appendix A, eq. (A1)-(A5).
+//
+// Frames and signs: everything is in the world frame. The unit normal n points
+// from body b to body a; v_rel and w_rel are the velocity and angular velocity of
+// a relative to b at the contact point. The returned force and rolling torque act
+// on a; b receives their opposites. Reads the previous step's history, writes this
+// step's (in place). No allocation, no branches on anything but the physics.
+#pragma once
+#include <cmath>
+
+#include "kernels/vec.hpp"
+
+namespace tangle {
+
+// Coefficients of one contact, resolved for the pair's reduced mass m_ij.
+struct ContactCoeffs {
+  double kn = 0;      // [N/m]
+  double eta_n = 0;   // [N s/m]
+  double kt = 0;      // [N/m]
+  double eta_t = 0;   // [N s/m]
+  double mu = 0;      // Coulomb coefficient mu_c
+  double kr = 0;      // rolling stiffness [N m / rad]
+  double eta_r = 0;   // rolling damping [N m s / rad]
+  double mu_r = 0;    // rolling friction coefficient; the saturation is mu_r R_ij |F_n| (A5)
+};
+
+// What a contact remembers from one step to the next. A contact that is new
+// this step starts from zero displacement and n_prev = n.
+struct ContactHistory {
+  Vec3 delta_t = Vec3::Zero();  // cumulative tangential displacement [m], eq. (8)
+  Vec3 n_prev = Vec3::Zero();   // last step's normal, to build q_rot
+  Vec3 m_k = Vec3::Zero();      // spring part of the rolling torque [N m], eq. (A2)
+};
+static_assert(sizeof(ContactHistory) == 72, "ContactHistory: three Vec3, no padding");
+
+struct ContactForceOut {
+  Vec3 force;   // on a [N]
+  Vec3 torque;  // rolling torque on a [N m] (zero without rolling)
+  double fn;    // normal force magnitude [N]
+};
+
+// Rotates v by the rotation that takes the unit vector from onto the unit vector to:
+// the q_rot v q_rot^-1 of eq. (8) and (A2). Rodrigues' formula with
+// (1 - cos) / sin^2 = 1 / (1 + cos), which stays exact for the tiny rotations of
+// one time step (no division by a vanishing sine).
+inline Vec3 rotate_between(const Vec3& from, const Vec3& to, const Vec3& v) {
+  const Vec3 k = from.cross(to);
+  const double c = from.dot(to);
+  if (c <= -1.0 + 1e-12) return -v;  // normal flipped: not reachable in one step of a real contact
+  return c * v + k.cross(v) + k * (k.dot(v) / (1.0 + c));
+}
+
+// One evaluation of the law. delta_n > 0 is the overlap [m], r_eff the reduced radius
+// R_ij used by the rolling saturation (A5), dt the time step.
+template <bool Memory, bool Rolling>
+inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, double delta_n,
+                                     const Vec3& v_rel, const Vec3& w_rel, double r_eff,
+                                     double dt, ContactHistory& h) {
+  ContactForceOut out;
+  // Eq. (5): overlap rate is minus the approach velocity along n.
+  const double vn = v_rel.dot(n);
+  const double fn = std::max(c.kn * delta_n - c.eta_n * vn, 0.0);
+  out.fn = fn;
+  const Vec3 vt = v_rel - vn * n;
+  const double f_max = c.mu * fn;
+
+  if constexpr (Memory) {
+    // Eq. (8), first line: carry delta_t into the new tangent plane, then integrate v_t.
+    Vec3 d = rotate_between(h.n_prev, n, h.delta_t);
+    d -= d.dot(n) * n;  // strip the round-off normal component the rotation leaves
+    d += vt * dt;
+    Vec3 ft = -c.kt * d - c.eta_t * vt;  // eq. (6) before saturation
+    const double ft2 = ft.squaredNorm();
+    if (ft2 > f_max * f_max) {
+      // Eq. (6)-(7): saturate along u_t,cumul; eq. (8), second line: the displacement
+      // that reproduces this force, so the force stays continuous when it desaturates.
+      const Vec3 u = ft / std::sqrt(ft2);
+      ft = f_max * u;
+      d = (-f_max * u - c.eta_t * vt) / c.kt;
+    }
+    h.delta_t = d;
+    out.force = fn * n + ft;
+  } else {
+    // Model without history: viscous tangential force, Coulomb-capped.
+    Vec3 ft = -c.eta_t * vt;
+    const double ft2 = ft.squaredNorm();
+    if (ft2 > f_max * f_max) ft *= f_max / std::sqrt(ft2);
+    out.force = fn * n + ft;
+  }
+
+  if constexpr (Rolling) {
+    const double m_max = c.mu_r * r_eff * fn;  // (A5)
+    if constexpr (Memory) {
+      // Eq. (A1)-(A4): incremental spring torque, saturated on its spring part only.
+      Vec3 mk = rotate_between(h.n_prev, n, h.m_k) - c.kr * (w_rel * dt);
+      const double mk2 = mk.squaredNorm();
+      Vec3 md = Vec3::Zero();
+      if (mk2 > m_max * m_max) {
+        mk *= m_max / std::sqrt(mk2);  // (A2) second line, along u_r,cumul of (A4)
+      } else {
+        md = -c.eta_r * w_rel;  // (A3): damping only while the spring is unsaturated
+      }
+      h.m_k = mk;
+      out.torque = mk + md;
+    } else {
+      // Without history the torque is the viscous part alone, capped at M_max.
+      Vec3 md = -c.eta_r * w_rel;
+      const double md2 = md.squaredNorm();
+      if (md2 > m_max * m_max) md *= m_max / std::sqrt(md2);
+      out.torque = md;
+    }
+  } else {
+    out.torque = Vec3::Zero();
+  }
+  h.n_prev = n;
+  return out;
+}
+
+}  // namespace tangle

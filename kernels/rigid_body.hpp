@@ -1,0 +1,82 @@
+// Time integration of one rigid body: velocity Verlet for translation (the
+// paper's integrator, Section II A) and, for rotation, the same kick-drift-kick
+// structure with the free-rotor drift split into exact rotations about the
+// principal axes (Dullweber, Leimkuhler & McLachlan 1997, "symplectic splitting"):
+//   X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2).
+// Each sub-rotation is exact, so |L| is conserved to round-off and the scheme is
+// symmetric, hence time-reversible and second-order; kinetic energy has no
+// secular drift. An isotropic body (a sphere) needs no splitting at all.
+//
+// State: q maps body to world; omega is the world-frame angular velocity;
+// inertia is the principal (body-frame, diagonal) moment of inertia [kg m^2].
+#pragma once
+#include <cmath>
+
+#include "kernels/vec.hpp"
+
+namespace tangle {
+
+// First half of velocity Verlet for translation: v(t+h/2) = v(t) + h/2 F/m; x += h v.
+inline void kick_drift(Vec3& x, Vec3& v, const Vec3& f, double inv_m, double dt) {
+  v += (0.5 * dt * inv_m) * f;
+  x += dt * v;
+}
+inline void kick(Vec3& v, const Vec3& f, double inv_m, double dt) { v += (0.5 * dt * inv_m) * f; }
+
+// Rotation of q by the body-axis rotation angle phi about principal axis k, and
+// the matching counter-rotation of the body-frame angular momentum lb.
+inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
+  const double c = std::cos(phi), s = std::sin(phi);
+  const int i = (k + 1) % 3, j = (k + 2) % 3;
+  const double li = lb[i], lj = lb[j];
+  // In the rotated body frame the fixed world vector L appears turned by -phi.
+  lb[i] = c * li + s * lj;
+  lb[j] = -s * li + c * lj;
+  const double ch = std::cos(0.5 * phi), sh = std::sin(0.5 * phi);
+  Quat r(ch, 0, 0, 0);
+  r.coeffs()[k] = sh;  // coeffs() is (x, y, z, w)
+  q = q * r;
+}
+
+// Half kick of the angular momentum by the world torque, then the free-rotor
+// drift over dt. omega is updated to the end-of-drift value.
+inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Vec3& inertia,
+                              double dt, bool isotropic) {
+  if (isotropic) {
+    omega += (0.5 * dt / inertia[0]) * torque;
+    const double w = omega.norm();
+    if (w > 0.0) {
+      const double half = 0.5 * w * dt;
+      const Vec3 axis = omega * (std::sin(half) / w);
+      q = Quat(std::cos(half), axis.x(), axis.y(), axis.z()) * q;
+    }
+    q.normalize();
+    return;
+  }
+  const Mat3 r = q.toRotationMatrix();
+  Vec3 lb = r.transpose() * omega;       // body angular velocity
+  lb = lb.cwiseProduct(inertia);         // body angular momentum
+  lb += r.transpose() * (0.5 * dt * torque);
+  rotate_about_body_axis(q, lb, 0, 0.5 * dt * lb[0] / inertia[0]);
+  rotate_about_body_axis(q, lb, 1, 0.5 * dt * lb[1] / inertia[1]);
+  rotate_about_body_axis(q, lb, 2, dt * lb[2] / inertia[2]);
+  rotate_about_body_axis(q, lb, 1, 0.5 * dt * lb[1] / inertia[1]);
+  rotate_about_body_axis(q, lb, 0, 0.5 * dt * lb[0] / inertia[0]);
+  q.normalize();
+  omega = q.toRotationMatrix() * lb.cwiseQuotient(inertia);
+}
+
+// Second half kick of the angular momentum: L += h/2 T, in the world frame.
+inline void rotate_kick(const Quat& q, Vec3& omega, const Vec3& torque, const Vec3& inertia,
+                        double dt, bool isotropic) {
+  if (isotropic) {
+    omega += (0.5 * dt / inertia[0]) * torque;
+    return;
+  }
+  const Mat3 r = q.toRotationMatrix();
+  Vec3 lb = (r.transpose() * omega).cwiseProduct(inertia);
+  lb += r.transpose() * (0.5 * dt * torque);
+  omega = r * lb.cwiseQuotient(inertia);
+}
+
+}  // namespace tangle

@@ -1,0 +1,18 @@
+add_library(tangle_core
+  model/particle_type.cpp
+  model/particle_store.cpp
+  broadphase/cell_grid.cpp
+  contacts/contact_set.cpp
+  solver/system.cpp
+  io/case_file.cpp
+  solver/scenes.cpp
+  solver/dam_break.cpp
+)
+target_include_directories(tangle_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR})
+target_link_libraries(tangle_core PUBLIC tangle_kernels OpenMP::OpenMP_CXX fmt::fmt
+  ccd tomlplusplus::tomlplusplus CLI11::CLI11 ${HDF5_C_LIBRARIES})
+target_include_directories(tangle_core SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+
+add_executable(tangle app/main.cpp)
+target_link_libraries(tangle PRIVATE tangle_core)
+set_target_properties(tangle PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,137 @@
+#include "contacts/contact_set.hpp"
+
+#include <algorithm>
+
+namespace tangle {
+
+void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const {
+  out.clear();
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (!pair_active[k]) continue;
+    const PairContact& p = pairs[k];
+    out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb, pair_hist[k]});
+  }
+  for (std::size_t k = 0; k < walls.size(); ++k) {
+    if (!wall_active[k]) continue;
+    const WallContact& c = walls[k];
+    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k]});
+  }
+}
+
+void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
+                         std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
+                         double skin, std::span<const KeyedHistory> carry) {
+  const std::size_t n = s.size();
+
+  // Carry rows by id_a (a counting sort), for the look-ups below.
+  std::uint32_t max_id = 0;
+  for (std::size_t k = 0; k < n; ++k) max_id = std::max(max_id, s.id[k]);
+  carry_start_.assign(static_cast<std::size_t>(max_id) + 2, 0);
+  for (const KeyedHistory& c : carry)
+    if (c.id_a <= max_id) ++carry_start_[c.id_a + 1];
+  for (std::size_t k = 0; k + 1 < carry_start_.size(); ++k) carry_start_[k + 1] += carry_start_[k];
+  carry_index_.resize(carry.size());
+  {
+    std::vector<std::uint32_t> cursor(carry_start_.begin(), carry_start_.end() - 1);
+    for (std::uint32_t k = 0; k < carry.size(); ++k)
+      if (carry[k].id_a <= max_id) carry_index_[cursor[carry[k].id_a]++] = k;
+  }
+  auto find_carry = [&](std::uint32_t ia, std::uint32_t ib, std::uint16_t pa,
+                        std::uint16_t pb) -> const ContactHistory* {
+    if (ia > max_id) return nullptr;
+    for (std::uint32_t r = carry_start_[ia]; r < carry_start_[ia + 1]; ++r) {
+      const KeyedHistory& c = carry[carry_index_[r]];
+      if (c.id_b == ib && c.pa == pa && c.pb == pb) return &c.h;
+    }
+    return nullptr;
+  };
+
+  // Piece pairs of every candidate particle pair, oriented by id.
+  pairs.clear();
+  for (const IndexPair& cp : candidates) {
+    std::uint32_t a = cp.first, b = cp.second;
+    if (s.id[a] > s.id[b]) std::swap(a, b);
+    const ParticleType& ta = types[s.type[a]];
+    const ParticleType& tb = types[s.type[b]];
+    for (std::uint16_t pa = 0; pa < ta.pieces.size(); ++pa)
+      for (std::uint16_t pb = 0; pb < tb.pieces.size(); ++pb) pairs.push_back({a, b, pa, pb});
+  }
+  pairs.shrink_to_fit();
+  pair_hist.assign(pairs.size(), ContactHistory{});
+  pair_active.assign(pairs.size(), 0);
+  pair_out.resize(pairs.size());
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const PairContact& p = pairs[k];
+    if (const ContactHistory* h = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
+      pair_hist[k] = *h;
+      pair_active[k] = 1;
+    }
+  }
+
+  // Wall candidates: every piece within its bounding reach of an active wall.
+  walls.clear();
+  wall_start.assign(n + 1, 0);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ParticleType& t = types[s.type[i]];
+    for (std::uint16_t w = 0; w < wall_list.size(); ++w) {
+      if (!wall_list[w].active) continue;
+      const WallProximity pr = wall_proximity(wall_list[w], s.x[i]);
+      if (pr.distance >= t.bounding_radius + skin) continue;
+      for (std::uint16_t p = 0; p < t.pieces.size(); ++p) walls.push_back({i, p, w});
+    }
+    wall_start[i + 1] = static_cast<std::uint32_t>(walls.size());
+  }
+  wall_hist.assign(walls.size(), ContactHistory{});
+  wall_active.assign(walls.size(), 0);
+  wall_out.resize(walls.size());
+  for (std::size_t k = 0; k < walls.size(); ++k) {
+    const WallContact& c = walls[k];
+    if (const ContactHistory* h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag)) {
+      wall_hist[k] = *h;
+      wall_active[k] = 1;
+    }
+  }
+
+  // Transposed list, rows sorted by stable keys so that a particle's forces are
+  // summed in an order that depends on ids only.
+  inc_start.assign(n + 1, 0);
+  for (const PairContact& p : pairs) {
+    ++inc_start[p.a + 1];
+    ++inc_start[p.b + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) inc_start[i + 1] += inc_start[i];
+  inc.resize(2 * pairs.size());
+  {
+    std::vector<std::uint32_t> cursor(inc_start.begin(), inc_start.end() - 1);
+    for (std::uint32_t k = 0; k < pairs.size(); ++k) {
+      inc[cursor[pairs[k].a]++] = 2 * k;
+      inc[cursor[pairs[k].b]++] = 2 * k + 1;
+    }
+  }
+  auto key = [&](std::uint32_t code) {
+    const PairContact& p = pairs[code >> 1];
+    const bool side_b = code & 1u;
+    const std::uint64_t partner = side_b ? s.id[p.a] : s.id[p.b];
+    const std::uint64_t own_piece = side_b ? p.pb : p.pa;
+    const std::uint64_t other_piece = side_b ? p.pa : p.pb;
+    return (partner << 32) | (own_piece << 16) | other_piece;
+  };
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i)
+    std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
+              [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });
+}
+
+std::size_t ContactSet::active_pair_count() const {
+  std::size_t c = 0;
+  for (std::uint8_t a : pair_active) c += a;
+  return c;
+}
+
+std::size_t ContactSet::active_wall_count() const {
+  std::size_t c = 0;
+  for (std::uint8_t a : wall_active) c += a;
+  return c;
+}
+
+}  // namespace tangle

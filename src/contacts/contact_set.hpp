@@ -1,0 +1,94 @@
+// The contacts of one neighbour-list period: particle piece pairs and
+// particle-wall piece pairs that may touch before the next rebuild, each with its
+// persistent history (DESIGN.md decision 9), the per-contact force outputs of
+// this step, and the transposed list that gathers them per particle in a fixed
+// order (decision 10).
+//
+// Layout, measured against the alternatives of decision 9: the history lives in a
+// flat array aligned with the pair list, so a step reads it with no look-up at
+// all; a hash look-up is needed only at a rebuild, to carry the history of the
+// contacts that persist into the new list. The carry is a per-particle flat map
+// (CSR rows by the lower id, scanned linearly: rows hold a handful of contacts).
+#pragma once
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "broadphase/cell_grid.hpp"
+#include "kernels/contact_law.hpp"
+#include "model/particle_store.hpp"
+#include "model/particle_type.hpp"
+#include "model/wall.hpp"
+
+namespace tangle {
+
+// A candidate contact between piece pa of particle a and piece pb of particle b
+// (storage indices). Always oriented so that id[a] < id[b], which makes every
+// per-pair quantity independent of the storage order.
+struct PairContact {
+  std::uint32_t a, b;
+  std::uint16_t pa, pb;
+};
+static_assert(sizeof(PairContact) == 12);
+
+struct WallContact {
+  std::uint32_t i;
+  std::uint16_t piece, wall;
+};
+static_assert(sizeof(WallContact) == 8);
+
+// History of one contact stored with its stable key, for the carry across a rebuild
+// and for checkpoints. For a wall contact, id_b is the wall index and kWallFlag is set
+// in pb.
+struct KeyedHistory {
+  std::uint32_t id_a, id_b;
+  std::uint16_t pa, pb;
+  ContactHistory h;
+};
+
+// Per-contact output of a step, kept for the gather, the diagnostics and the analysis.
+struct ContactOutput {
+  Vec3 f;        // force on a (on the particle, for a wall contact) [N]
+  Vec3 ta;       // torque on a about its centre of mass [N m]
+  Vec3 tb;       // torque on b
+};
+
+class ContactSet {
+ public:
+  std::vector<PairContact> pairs;
+  std::vector<ContactHistory> pair_hist;
+  std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
+  std::vector<ContactOutput> pair_out;
+
+  std::vector<WallContact> walls;          // grouped by particle, CSR by wall_start
+  std::vector<std::uint32_t> wall_start;   // size N + 1
+  std::vector<ContactHistory> wall_hist;
+  std::vector<std::uint8_t> wall_active;
+  std::vector<ContactOutput> wall_out;
+
+  // Transposed pair list: for particle i, inc[inc_start[i] .. inc_start[i+1]) are
+  // 2 * pair + side (side 0: i is a), sorted by (partner id, own piece, partner piece).
+  std::vector<std::uint32_t> inc_start;
+  std::vector<std::uint32_t> inc;
+
+  // Snapshot of every touching contact, keyed by ids (call before the store is
+  // re-sorted). Pair contacts first, then wall contacts.
+  void collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const;
+
+  // Builds the lists for the current (already re-sorted) store from the candidate
+  // particle pairs, and restores the history of contacts found in `carry`.
+  void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
+               std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
+               double skin, std::span<const KeyedHistory> carry);
+
+  std::size_t active_pair_count() const;
+  std::size_t active_wall_count() const;
+
+  static constexpr std::uint16_t kWallFlag = 0x8000;
+
+ private:
+  std::vector<std::uint32_t> carry_start_;
+  std::vector<std::uint32_t> carry_index_;
+};
+
+}  // namespace tangle

@@ -1,0 +1,286 @@
+#include "io/case_file.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <limits>
+#include <optional>
+#include <set>
+#include <toml++/toml.h>
+
+namespace tangle {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// A table of the case file whose keys are consumed one by one; finish() rejects
+// whatever was not consumed, naming the line of the unknown key.
+class Section {
+ public:
+  Section(const toml::table& t, std::string file, std::string name)
+      : t_(t), file_(std::move(file)), name_(std::move(name)) {}
+
+  [[noreturn]] void fail(const toml::node* node, const std::string& key,
+                         const std::string& what) const {
+    const auto line = node ? node->source().begin.line : t_.source().begin.line;
+    throw CaseError(fmt::format("{}:{}: {}{}{}: {}", file_, line, name_.empty() ? "" : name_,
+                                name_.empty() || key.empty() ? "" : ".", key, what));
+  }
+
+  bool has(const std::string& key) const { return t_.contains(key); }
+
+  const toml::node* node(const std::string& key) {
+    used_.insert(key);
+    return t_.get(key);
+  }
+
+  double number(const std::string& key, std::optional<double> def, double lo = -kInf,
+                double hi = kInf, bool open_lo = false) {
+    const toml::node* n = node(key);
+    if (!n) {
+      if (!def) fail(nullptr, key, "required key is missing (a number)");
+      return *def;
+    }
+    if (!n->is_number()) fail(n, key, "expected a number");
+    const double v = n->value<double>().value();
+    if (!(v >= lo) || !(v <= hi) || (open_lo && v == lo))
+      fail(n, key, fmt::format("{} is out of range, expected {}{}, {}]", v, open_lo ? "(" : "[",
+                               lo, hi));
+    return v;
+  }
+  double positive(const std::string& key, std::optional<double> def) {
+    return number(key, def, 0.0, kInf, true);
+  }
+  std::int64_t integer(const std::string& key, std::optional<std::int64_t> def, std::int64_t lo,
+                       std::int64_t hi) {
+    const toml::node* n = node(key);
+    if (!n) {
+      if (!def) fail(nullptr, key, "required key is missing (an integer)");
+      return *def;
+    }
+    if (!n->is_integer()) fail(n, key, "expected an integer");
+    const std::int64_t v = n->value<std::int64_t>().value();
+    if (v < lo || v > hi) fail(n, key, fmt::format("{} is out of range, expected [{}, {}]", v, lo, hi));
+    return v;
+  }
+  bool boolean(const std::string& key, bool def) {
+    const toml::node* n = node(key);
+    if (!n) return def;
+    if (!n->is_boolean()) fail(n, key, "expected true or false");
+    return n->value<bool>().value();
+  }
+  std::string string(const std::string& key, std::optional<std::string> def,
+                     const std::vector<std::string>& allowed = {}) {
+    const toml::node* n = node(key);
+    if (!n) {
+      if (!def) fail(nullptr, key, "required key is missing (a string)");
+      return *def;
+    }
+    if (!n->is_string()) fail(n, key, "expected a string");
+    std::string v = n->value<std::string>().value();
+    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "\"" : ", \"") + a + "\"";
+      fail(n, key, fmt::format("\"{}\" is not one of {}", v, list));
+    }
+    return v;
+  }
+  Vec3 vec3(const std::string& key, const Vec3& def) {
+    const toml::node* n = node(key);
+    if (!n) return def;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3) fail(n, key, "expected an array of 3 numbers");
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) {
+      const toml::node& e = *a->get(i);
+      if (!e.is_number()) fail(&e, key, "expected an array of 3 numbers");
+      v[i] = e.value<double>().value();
+    }
+    return v;
+  }
+  const toml::table* table(const std::string& key, bool required) {
+    const toml::node* n = node(key);
+    if (!n) {
+      if (required) fail(nullptr, key, "required table is missing");
+      return nullptr;
+    }
+    if (!n->is_table()) fail(n, key, "expected a table");
+    return n->as_table();
+  }
+  Section sub(const toml::table& t, const std::string& key) const {
+    return Section(t, file_, name_.empty() ? key : name_ + "." + key);
+  }
+  void finish() const {
+    for (auto&& [k, v] : t_) {
+      if (!used_.count(std::string(k.str()))) {
+        const auto line = k.source().begin.line;
+        throw CaseError(fmt::format("{}:{}: unknown key '{}{}{}'", file_, line, name_,
+                                    name_.empty() ? "" : ".", k.str()));
+      }
+    }
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  const toml::table& t_;
+  std::string file_, name_;
+  std::set<std::string> used_;
+};
+
+MaterialSpec parse_material(Section& s) {
+  MaterialSpec m;
+  m.en = s.number("en", std::nullopt, 0.0, 1.0, true);
+  m.mu = s.number("mu", std::nullopt, 0.0, 10.0);
+  m.mu_r = s.number("mu_r", 0.0, 0.0, 10.0);
+  const bool direct = s.has("kn");
+  const bool procedure = s.has("delta_max") || s.has("v_max") || s.has("et");
+  if (direct && procedure)
+    s.fail(s.node("kn"), "kn",
+           "give either the coefficients (kn, kt, gamma_t) or the procedure inputs "
+           "(et, delta_max, v_max), not both");
+  if (direct) {
+    m.kn = s.positive("kn", std::nullopt);
+    m.kt = s.number("kt", std::nullopt, 0.0);
+    m.gamma_t = s.number("gamma_t", std::nullopt, 0.0);
+    m.kr = s.number("kr", -1.0, 0.0);
+    m.eta_r = s.number("eta_r", -1.0, 0.0);
+  } else {
+    m.from_procedure = true;
+    m.et = s.number("et", std::nullopt, 0.0, 1.0, true);
+    m.delta_max = s.positive("delta_max", std::nullopt);
+    m.v_max = s.positive("v_max", std::nullopt);
+  }
+  s.finish();
+  return m;
+}
+
+}  // namespace
+
+MaterialSpec parse_material_string(const std::string& text, const std::string& where) {
+  toml::table t;
+  try {
+    t = toml::parse(text, where);
+  } catch (const toml::parse_error& e) {
+    throw CaseError(fmt::format("{}:{}: {}", where, e.source().begin.line, e.description()));
+  }
+  Section s(t, where, "");
+  return parse_material(s);
+}
+
+CaseConfig load_case(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw CaseError(fmt::format("{}: no such file", path));
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw CaseError(fmt::format("{}:{}: TOML syntax error: {}", path, e.source().begin.line,
+                                e.description()));
+  }
+  CaseConfig c;
+  c.path = path;
+  c.name = std::filesystem::path(path).stem().string();
+  Section top(root, path, "");
+
+  {
+    Section s = top.sub(*top.table("simulation", true), "simulation");
+    c.sim.dt = s.positive("dt", std::nullopt);
+    c.sim.gravity = s.vec3("gravity", Vec3(0.0, 0.0, -9.81));
+    c.sim.memory = s.boolean("memory", true);
+    c.sim.skin = s.number("skin", -1.0, 0.0, kInf, true);
+    c.sim.allow_large_dt = s.boolean("allow_large_dt", false);
+    c.threads = static_cast<int>(s.integer("threads", 0, 0, 4096));
+    c.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
+    c.check_interval = s.positive("check_interval", 1e-3);
+    s.finish();
+  }
+
+  {
+    const toml::node* n = top.node("particles");
+    if (!n) top.fail(nullptr, "particles", "required: at least one [[particles]] type");
+    const toml::array* a = n->as_array();
+    if (!a || a->empty() || !a->is_array_of_tables())
+      top.fail(n, "particles", "expected an array of tables [[particles]]");
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::table& t = *a->get(i)->as_table();
+      Section s = top.sub(t, fmt::format("particles[{}]", i));
+      TypeSpec ts;
+      ts.name = s.string("name", std::nullopt);
+      ts.shape = s.string("shape", std::nullopt, {"sphere"});
+      ts.radius = s.positive("radius", std::nullopt);
+      ts.density = s.positive("density", std::nullopt);
+      for (const TypeSpec& o : c.types)
+        if (o.name == ts.name) s.fail(s.node("name"), "name", "duplicate particle type name");
+      s.finish();
+      c.types.push_back(ts);
+    }
+  }
+
+  {
+    Section m = top.sub(*top.table("materials", true), "materials");
+    Section pp = m.sub(*m.table("particle_particle", true), "particle_particle");
+    c.particle_particle = parse_material(pp);
+    Section pw = m.sub(*m.table("particle_wall", true), "particle_wall");
+    c.particle_wall = parse_material(pw);
+    m.finish();
+  }
+
+  if (const toml::table* t = top.table("box", false)) {
+    Section s = top.sub(*t, "box");
+    c.box_length = s.positive("length", c.box_length);
+    c.box_width = s.positive("width", c.box_width);
+    c.box_height = s.positive("height", c.box_height);
+    s.finish();
+  }
+
+  if (const toml::table* t = top.table("gate", false)) {
+    Section s = top.sub(*t, "gate");
+    c.gate_x = s.number("x", std::nullopt, 0.0, c.box_length, true);
+    const std::string motion = s.string("motion", "instant", {"instant", "lift"});
+    c.gate = motion == "lift" ? GateMotion::Lift : GateMotion::Instant;
+    c.gate_acceleration = s.positive("acceleration", c.gate_acceleration);
+    c.gate_max_speed = s.positive("max_speed", c.gate_max_speed);
+    c.gate_friction = s.boolean("friction", true);
+    s.finish();
+  }
+
+  {
+    Section s = top.sub(*top.table("fill", true), "fill");
+    c.fill_type = s.string("type", std::nullopt);
+    bool found = false;
+    for (const TypeSpec& t : c.types) found = found || t.name == c.fill_type;
+    if (!found) s.fail(s.node("type"), "type", fmt::format("no [[particles]] type named \"{}\"", c.fill_type));
+    c.fill_count = static_cast<std::size_t>(s.integer("count", std::nullopt, 1, 100000000));
+    const double default_len = c.gate == GateMotion::None ? c.box_length : c.gate_x;
+    c.fill_length = s.number("length", default_len, 0.0, c.box_length, true);
+    c.fill_width = s.number("width", c.box_width, 0.0, c.box_width, true);
+    c.fill_gap = s.number("gap", c.fill_gap, 0.0, 10.0);
+    c.fill_speed = s.number("speed", c.fill_speed, 0.0);
+    s.finish();
+  }
+
+  if (const toml::table* t = top.table("settle", false)) {
+    Section s = top.sub(*t, "settle");
+    c.settle_rest_speed = s.positive("rest_speed", c.settle_rest_speed);
+    c.settle_t_max = s.positive("t_max", c.settle_t_max);
+    s.finish();
+  }
+  if (const toml::table* t = top.table("run", false)) {
+    Section s = top.sub(*t, "run");
+    c.run_rest_speed = s.positive("rest_speed", c.run_rest_speed);
+    c.run_t_min = s.number("t_min", c.run_t_min, 0.0);
+    c.run_t_max = s.positive("t_max", c.run_t_max);
+    s.finish();
+  }
+  c.output_dir = "runs/" + c.name;
+  if (const toml::table* t = top.table("output", false)) {
+    Section s = top.sub(*t, "output");
+    c.output_dir = s.string("dir", c.output_dir);
+    s.finish();
+  }
+  top.finish();
+  return c;
+}
+
+}  // namespace tangle

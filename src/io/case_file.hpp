@@ -1,0 +1,68 @@
+// Case files (TOML, SI units). Every key is validated (DESIGN.md decision 7): an
+// unknown key, a missing required key or a bad value stops with the file, the
+// line and what was expected. The keys and their defaults are listed in README.md.
+#pragma once
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "model/material.hpp"
+#include "solver/system.hpp"
+
+namespace tangle {
+
+struct CaseError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct TypeSpec {
+  std::string name;
+  std::string shape;  // "sphere"
+  double radius = 0.0;
+  double density = 0.0;
+};
+
+enum class GateMotion { None, Instant, Lift };
+
+struct CaseConfig {
+  std::string path;
+  std::string name;
+  SimParams sim;
+  int threads = 0;                  // 0: OpenMP default
+  std::uint64_t seed = 1;
+  std::vector<TypeSpec> types;
+  MaterialSpec particle_particle, particle_wall;
+
+  double box_length = 0.64, box_width = 0.20, box_height = 0.30;  // Fig. 4a [m]
+
+  GateMotion gate = GateMotion::None;
+  double gate_x = 0.0;              // L0 [m]
+  double gate_acceleration = 43.0;  // [m/s^2], Section III A
+  double gate_max_speed = 3.0;      // [m/s]
+  bool gate_friction = true;
+
+  std::string fill_type;
+  std::size_t fill_count = 0;
+  double fill_length = 0.0;         // L0 of the column; default gate_x
+  double fill_width = 0.0;          // W0; default box width
+  double fill_gap = 0.1;            // lattice gap as a fraction of the diameter
+  double fill_speed = 0.05;         // random initial speed [m/s]
+
+  double settle_rest_speed = 1e-3;  // [m/s]
+  double settle_t_max = 2.0;        // [s]
+  double run_rest_speed = 1e-3;     // [m/s]
+  double run_t_min = 0.05;          // [s] the rest criterion is not checked before
+  double run_t_max = 2.0;           // [s]
+  double check_interval = 1e-3;     // [s] of simulated time between stop checks / samples
+
+  std::string output_dir;           // default: runs/<case name>
+};
+
+// Reads and validates a case file; throws CaseError("file:line: message").
+CaseConfig load_case(const std::string& path);
+
+// Parses a material table's keys from a TOML string (tests use it); `where` names it.
+MaterialSpec parse_material_string(const std::string& toml_text, const std::string& where);
+
+}  // namespace tangle

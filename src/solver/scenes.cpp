@@ -1,0 +1,98 @@
+#include "solver/scenes.hpp"
+
+#include <cmath>
+
+namespace tangle {
+
+void add_box_walls(System& sys, double length, double width, double height) {
+  auto plane = [&](const char* name, const Vec3& p, const Vec3& n) {
+    Wall w;
+    w.name = name;
+    w.kind = WallKind::Plane;
+    w.point = p;
+    w.normal = n;
+    sys.walls.push_back(w);
+  };
+  plane("floor", Vec3(0, 0, 0), Vec3::UnitZ());
+  plane("back", Vec3(0, 0, 0), Vec3::UnitX());
+  plane("end", Vec3(length, 0, 0), -Vec3::UnitX());
+  plane("side_low", Vec3(0, 0, 0), Vec3::UnitY());
+  plane("side_high", Vec3(0, width, 0), -Vec3::UnitY());
+  (void)height;
+}
+
+std::size_t add_gate(System& sys, double x_gate, double width, double height, bool friction) {
+  Wall g;
+  g.name = "gate";
+  g.kind = WallKind::Rectangle;
+  g.point = Vec3(x_gate, 0.5 * width, 0.5 * height);
+  g.normal = -Vec3::UnitX();
+  g.u = Vec3::UnitY();
+  g.v = Vec3::UnitZ();
+  g.half_u = 0.5 * width;
+  g.half_v = 0.5 * height;
+  g.frictional = friction;
+  sys.walls.push_back(g);
+  return sys.walls.size() - 1;
+}
+
+double fill_lattice(System& sys, std::uint16_t type_index, std::size_t count, const Vec3& lo,
+                    const Vec3& hi, double gap, double speed, std::mt19937_64& rng) {
+  const double r = sys.types[type_index].bounding_radius;
+  const double a = 2.0 * r * (1.0 + gap);
+  const int nx = std::max(1, static_cast<int>(std::floor((hi.x() - lo.x() - 2 * r) / a)) + 1);
+  const int ny = std::max(1, static_cast<int>(std::floor((hi.y() - lo.y() - 2 * r) / a)) + 1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double jitter = 0.5 * (a - 2.0 * r);
+  double top = lo.z();
+  sys.store.reserve(sys.store.size() + count);
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::size_t layer = k / (static_cast<std::size_t>(nx) * ny);
+    const std::size_t in = k % (static_cast<std::size_t>(nx) * ny);
+    const int ix = static_cast<int>(in % nx), iy = static_cast<int>(in / nx);
+    Vec3 p(lo.x() + r + 0.5 * (a - 2 * r) + ix * a, lo.y() + r + 0.5 * (a - 2 * r) + iy * a,
+           lo.z() + r + 0.5 * (a - 2 * r) + static_cast<double>(layer) * a);
+    p.x() = std::min(p.x(), hi.x() - r);
+    p.y() = std::min(p.y(), hi.y() - r);
+    p += jitter * Vec3(u(rng), u(rng), u(rng));
+    Quat q(u(rng), u(rng), u(rng), u(rng));
+    if (q.norm() < 1e-3) q = Quat::Identity();
+    const std::size_t i = sys.store.add(type_index, p, q.normalized());
+    Vec3 dir(u(rng), u(rng), u(rng));
+    if (dir.norm() > 1e-12) sys.store.v[i] = speed * std::abs(u(rng)) * dir.normalized();
+    top = std::max(top, p.z());
+  }
+  return top;
+}
+
+void build_sphere_packing(System& sys, const PackingSpec& spec, bool settle) {
+  sys.types.push_back(make_sphere_type("bead", spec.radius, spec.density));
+  MaterialSpec m;
+  m.from_procedure = true;
+  m.en = 0.5;
+  m.et = 0.5;
+  m.mu = 0.5;
+  m.delta_max = 0.01 * spec.radius;
+  m.v_max = 1.0;
+  sys.particle_particle = m;
+  sys.particle_wall = m;
+  const double m_eff = 0.5 * sys.types.back().mass;
+  const double kn = kn_from_max_overlap(m_eff, m.en, m.delta_max, m.v_max);
+  sys.params.dt = contact_time(kn, m.en, m_eff) / 20.0;
+  sys.params.memory = true;
+  // Footprint so that the lattice column is `aspect` times as wide as it is tall.
+  const double d = 2.0 * spec.radius * 1.05;
+  const double side = std::cbrt(static_cast<double>(spec.count) * spec.aspect * spec.aspect) * d;
+  add_box_walls(sys, side, side, 10.0 * side);
+  std::mt19937_64 rng(spec.seed);
+  fill_lattice(sys, 0, spec.count, Vec3::Zero(), Vec3(side, side, 0.0), 0.05, 0.0, rng);
+  sys.prepare();
+  if (!settle) return;
+  const std::size_t check = std::max<std::size_t>(1, static_cast<std::size_t>(1e-3 / sys.params.dt));
+  while (sys.time < spec.t_max) {
+    for (std::size_t s = 0; s < check; ++s) sys.step();
+    if (sys.time > 0.02 && sys.diagnostics().mean_speed < spec.rest_speed) break;
+  }
+}
+
+}  // namespace tangle

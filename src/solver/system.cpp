@@ -1,0 +1,361 @@
+#include "solver/system.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "kernels/rigid_body.hpp"
+
+namespace tangle {
+
+namespace {
+// Fixed block size of every reduction: partial sums per block, then a serial sum
+// over blocks, so diagnostics have the same bits for any thread count.
+constexpr std::size_t kReduceBlock = 2048;
+
+double quat_angle(const Quat& a, const Quat& b) {
+  const double c = std::min(1.0, std::abs(a.dot(b)));
+  return 2.0 * std::acos(c);
+}
+}  // namespace
+
+double System::min_contact_time(std::string* which) const {
+  double best = std::numeric_limits<double>::infinity();
+  const std::size_t nt = types.size();
+  for (std::size_t a = 0; a < nt; ++a) {
+    for (std::size_t b = a; b < nt; ++b) {
+      const double ma = types[a].mass, mb = types[b].mass;
+      const double m = ma * mb / (ma + mb);
+      const ContactCoeffs& c = pp_coeffs_[a * nt + b];
+      const double tc = contact_time(c.kn, particle_particle.en, m);
+      if (tc < best) {
+        best = tc;
+        if (which)
+          *which = fmt::format("particle-particle ('{}', '{}')", types[a].name, types[b].name);
+      }
+    }
+    for (std::size_t w = 0; w < walls.size(); ++w) {
+      const ContactCoeffs& c = pw_coeffs_[a * walls.size() + w];
+      const double tc = contact_time(c.kn, particle_wall.en, types[a].mass);
+      if (tc < best) {
+        best = tc;
+        if (which)
+          *which = fmt::format("particle-wall ('{}', wall '{}')", types[a].name, walls[w].name);
+      }
+    }
+  }
+  return best;
+}
+
+void System::resolve_coefficients() {
+  const std::size_t nt = types.size(), nw = walls.size();
+  pp_coeffs_.assign(nt * nt, {});
+  pp_reff_.assign(nt * nt, 0.0);
+  pw_coeffs_.assign(nt * nw, {});
+  rolling_ = false;
+  for (std::size_t a = 0; a < nt; ++a) {
+    for (std::size_t b = 0; b < nt; ++b) {
+      const double ma = types[a].mass, mb = types[b].mass;
+      const double m = ma * mb / (ma + mb);
+      // Rolling friction only between spheres (DESIGN.md decision 5).
+      const bool spheres = types[a].single_sphere && types[b].single_sphere;
+      const double ra = types[a].pieces[0].radius, rb = types[b].pieces[0].radius;
+      const double rij = spheres ? ra * rb / (ra + rb) : 0.0;
+      MaterialSpec spec = particle_particle;
+      if (!spheres) spec.mu_r = 0.0;
+      pp_coeffs_[a * nt + b] = resolve_material(spec, m, 2.0 * rij);
+      pp_reff_[a * nt + b] = rij;
+      rolling_ = rolling_ || spec.mu_r > 0.0;
+    }
+    for (std::size_t w = 0; w < nw; ++w) {
+      MaterialSpec spec = particle_wall;
+      if (!types[a].single_sphere) spec.mu_r = 0.0;
+      if (!walls[w].frictional) {
+        spec.mu = 0.0;
+        spec.mu_r = 0.0;
+      }
+      pw_coeffs_[a * nw + w] = resolve_material(spec, types[a].mass, types[a].pieces[0].radius);
+      rolling_ = rolling_ || spec.mu_r > 0.0;
+    }
+  }
+}
+
+void System::prepare(std::span<const KeyedHistory> carry) {
+  if (types.empty()) throw SetupError("no particle types defined");
+  for (const ParticleType& t : types)
+    if (t.mass <= 0.0 || t.pieces.empty())
+      throw SetupError(fmt::format("particle type '{}' has no mass or no pieces", t.name));
+  if (!(params.dt > 0.0)) throw SetupError(fmt::format("dt = {} s must be positive", params.dt));
+  resolve_coefficients();
+
+  std::string which;
+  const double tc = min_contact_time(&which);
+  if (params.dt > tc / 10.0 && !params.allow_large_dt)
+    throw SetupError(fmt::format(
+        "dt = {:.4g} s exceeds T_c/10 = {:.4g} s of the {} contact (T_c = {:.4g} s, eq. 12); "
+        "lower dt (T_c/20 = {:.4g} s is the recommended value) or set allow_large_dt = true",
+        params.dt, tc / 10.0, which, tc, tc / 20.0));
+
+  max_bounding_ = 0.0;
+  double min_bounding = std::numeric_limits<double>::infinity();
+  for (const ParticleType& t : types) {
+    max_bounding_ = std::max(max_bounding_, t.bounding_radius);
+    min_bounding = std::min(min_bounding, t.bounding_radius);
+  }
+  skin_ = params.skin > 0.0 ? params.skin : 0.2 * min_bounding;
+
+  if (carry.empty()) {
+    contacts.collect_history(store, carry_);
+  } else {
+    carry_.assign(carry.begin(), carry.end());
+  }
+  rebuild();
+  compute_forces();
+  prepared_ = true;
+}
+
+void System::rebuild() {
+  const double cell = 2.0 * max_bounding_ + skin_;
+  grid_.sort(store.x, cell, perm_);
+  store.permute(perm_);
+  const std::size_t n = store.size();
+  radius_.resize(n);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    radius_[i] = types[store.type[i]].bounding_radius;
+    store.x_ref[i] = store.x[i];
+    store.q_ref[i] = store.q[i];
+  }
+  grid_.find_pairs(store.x, radius_, skin_, candidates_);
+  contacts.rebuild(store, types, walls, candidates_, skin_, carry_);
+  wall_disp_ = 0.0;
+  ++rebuild_count;
+}
+
+void System::step() {
+  const double dt = params.dt;
+  const std::size_t n = store.size();
+  double max_disp = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_disp)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types[store.type[i]];
+    kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
+    rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+    double d = (store.x[i] - store.x_ref[i]).norm();
+    if (t.rotation_arm > 0.0) d += t.rotation_arm * quat_angle(store.q[i], store.q_ref[i]);
+    max_disp = std::max(max_disp, d);
+  }
+  for (Wall& w : walls) {
+    if (!w.active) continue;
+    const double s = w.velocity.norm() * dt;
+    if (s > 0.0) {
+      w.point += w.velocity * dt;
+      wall_disp_ = std::max(wall_disp_, wall_disp_ + s);
+    }
+  }
+  time += dt;
+  ++step_count;
+  // Pairs stay valid while 2 max_disp <= skin; walls while max_disp + wall_disp <= skin.
+  if (max_disp > 0.5 * skin_ || wall_disp_ > 0.5 * skin_) {
+    carry_.clear();
+    contacts.collect_history(store, carry_);
+    rebuild();
+  }
+  compute_forces();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types[store.type[i]];
+    kick(store.v[i], store.f[i], 1.0 / t.mass, dt);
+    rotate_kick(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+  }
+}
+
+void System::compute_forces() {
+  if (params.memory) {
+    if (rolling_) compute_forces_impl<true, true>();
+    else compute_forces_impl<true, false>();
+  } else {
+    if (rolling_) compute_forces_impl<false, true>();
+    else compute_forces_impl<false, false>();
+  }
+}
+
+template <bool Memory, bool Rolling>
+void System::compute_forces_impl() {
+  const double dt = params.dt;
+  const std::size_t nt = types.size(), nw = walls.size();
+  const std::size_t np = contacts.pairs.size(), nwc = contacts.walls.size();
+  const std::size_t n = store.size();
+  const Vec3* x = store.x.data();
+  const Vec3* v = store.v.data();
+  const Vec3* w = store.w.data();
+  const Quat* q = store.q.data();
+  const std::uint16_t* type = store.type.data();
+  ContactSet& cs = contacts;
+
+  auto piece_centre = [&](std::uint32_t i, const ParticleType& t, std::uint16_t p) -> Vec3 {
+    if (t.single_sphere) return x[i];
+    return x[i] + q[i] * t.pieces[p].position;
+  };
+
+#pragma omp parallel
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t k = 0; k < np; ++k) {
+      const PairContact& pc = cs.pairs[k];
+      const std::uint32_t a = pc.a, b = pc.b;
+      const ParticleType& ta = types[type[a]];
+      const ParticleType& tb = types[type[b]];
+      const double ra = ta.pieces[pc.pa].radius, rb = tb.pieces[pc.pb].radius;
+      const Vec3 ca = piece_centre(a, ta, pc.pa);
+      const Vec3 cb = piece_centre(b, tb, pc.pb);
+      const Vec3 d = ca - cb;
+      const double rsum = ra + rb;
+      const double dist2 = d.squaredNorm();
+      ContactOutput& out = cs.pair_out[k];
+      if (dist2 >= rsum * rsum || dist2 == 0.0) {
+        cs.pair_active[k] = 0;
+        out.f.setZero();
+        out.ta.setZero();
+        out.tb.setZero();
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 nrm = d / dist;
+      const double delta = rsum - dist;
+      // Contact point: midpoint of the surface points ca - ra n and cb + rb n.
+      const Vec3 pt = ca - (ra - 0.5 * delta) * nrm;
+      const Vec3 la = pt - x[a], lb = pt - x[b];
+      const Vec3 v_rel = (v[a] + w[a].cross(la)) - (v[b] + w[b].cross(lb));
+      const Vec3 w_rel = w[a] - w[b];
+      ContactHistory& h = cs.pair_hist[k];
+      if (!cs.pair_active[k]) {
+        h = ContactHistory{Vec3::Zero(), nrm, Vec3::Zero()};
+        cs.pair_active[k] = 1;
+      }
+      const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+      const ContactForceOut fo = contact_force<Memory, Rolling>(
+          pp_coeffs_[ci], nrm, delta, v_rel, w_rel, pp_reff_[ci], dt, h);
+      out.f = fo.force;
+      out.ta = la.cross(fo.force) + fo.torque;
+      out.tb = -(lb.cross(fo.force)) - fo.torque;
+    }
+
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < nwc; ++k) {
+      const WallContact& wc = cs.walls[k];
+      const Wall& wall = walls[wc.wall];
+      const std::uint32_t i = wc.i;
+      const ParticleType& t = types[type[i]];
+      const double r = t.pieces[wc.piece].radius;
+      const Vec3 c = piece_centre(i, t, wc.piece);
+      ContactOutput& out = cs.wall_out[k];
+      WallProximity pr{Vec3::UnitZ(), r};
+      if (wall.active) pr = wall_proximity(wall, c);
+      const double delta = r - pr.distance;
+      if (!wall.active || delta <= 0.0) {
+        cs.wall_active[k] = 0;
+        out.f.setZero();
+        out.ta.setZero();
+        continue;
+      }
+      const Vec3 nrm = pr.normal;
+      const Vec3 pt = c - (r - 0.5 * delta) * nrm;
+      const Vec3 li = pt - x[i];
+      const Vec3 v_rel = v[i] + w[i].cross(li) - wall.velocity;
+      ContactHistory& h = cs.wall_hist[k];
+      if (!cs.wall_active[k]) {
+        h = ContactHistory{Vec3::Zero(), nrm, Vec3::Zero()};
+        cs.wall_active[k] = 1;
+      }
+      const ContactForceOut fo = contact_force<Memory, Rolling>(
+          pw_coeffs_[static_cast<std::size_t>(type[i]) * nw + wc.wall], nrm, delta, v_rel, w[i],
+          r, dt, h);
+      out.f = fo.force;
+      out.ta = li.cross(fo.force) + fo.torque;
+    }
+
+    // Deterministic accumulation: each particle gathers its contacts in id order.
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
+      for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
+        const std::uint32_t code = cs.inc[r];
+        const ContactOutput& o = cs.pair_out[code >> 1];
+        if (code & 1u) {
+          fsum -= o.f;
+          tsum += o.tb;
+        } else {
+          fsum += o.f;
+          tsum += o.ta;
+        }
+      }
+      for (std::uint32_t r = cs.wall_start[i]; r < cs.wall_start[i + 1]; ++r) {
+        fsum += cs.wall_out[r].f;
+        tsum += cs.wall_out[r].ta;
+      }
+      store.f[i] = fsum + types[type[i]].mass * params.gravity;
+      store.t[i] = tsum;
+    }
+  }
+}
+
+Diagnostics System::diagnostics() const {
+  Diagnostics d;
+  const std::size_t n = store.size();
+  if (n == 0) return d;
+  const std::size_t nb = (n + kReduceBlock - 1) / kReduceBlock;
+  struct Partial {
+    double speed = 0, omega = 0, ket = 0, ker = 0, maxv = 0, mass = 0;
+    Vec3 mx = Vec3::Zero();
+  };
+  std::vector<Partial> part(nb);
+#pragma omp parallel for schedule(static)
+  for (std::size_t b = 0; b < nb; ++b) {
+    Partial p;
+    const std::size_t e = std::min(n, (b + 1) * kReduceBlock);
+    for (std::size_t i = b * kReduceBlock; i < e; ++i) {
+      const ParticleType& t = types[store.type[i]];
+      const double s = store.v[i].norm();
+      p.speed += s;
+      p.maxv = std::max(p.maxv, s);
+      p.omega += store.w[i].norm();
+      p.ket += 0.5 * t.mass * s * s;
+      const Vec3 wb = store.q[i].conjugate() * store.w[i];
+      p.ker += 0.5 * wb.dot(t.inertia.cwiseProduct(wb));
+      p.mass += t.mass;
+      p.mx += t.mass * store.x[i];
+    }
+    part[b] = p;
+  }
+  Partial tot;
+  for (const Partial& p : part) {
+    tot.speed += p.speed;
+    tot.omega += p.omega;
+    tot.ket += p.ket;
+    tot.ker += p.ker;
+    tot.maxv = std::max(tot.maxv, p.maxv);
+    tot.mass += p.mass;
+    tot.mx += p.mx;
+  }
+  d.mean_speed = tot.speed / static_cast<double>(n);
+  d.mean_omega = tot.omega / static_cast<double>(n);
+  d.max_speed = tot.maxv;
+  d.ke_trans = tot.ket;
+  d.ke_rot = tot.ker;
+  d.com = tot.mx / tot.mass;
+  d.contacts = contacts.active_pair_count();
+  d.wall_contacts = contacts.active_wall_count();
+  return d;
+}
+
+std::vector<KeyedHistory> System::history() const {
+  std::vector<KeyedHistory> out;
+  contacts.collect_history(store, out);
+  return out;
+}
+
+}  // namespace tangle

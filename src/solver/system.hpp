@@ -1,0 +1,100 @@
+// The simulated system and its time step: the data flow of DESIGN.md,
+//   store -> broad phase -> narrow phase -> contact forces -> accumulation -> integrator.
+// Every stage is OpenMP-parallel and deterministic: the same bits for any thread
+// count, for any storage order, and across checkpoint/restart, because each
+// contact's force depends only on its two bodies (oriented by id) and each
+// particle sums its contacts in an order fixed by ids (DESIGN.md decision 3, 10).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "broadphase/cell_grid.hpp"
+#include "contacts/contact_set.hpp"
+#include "model/material.hpp"
+#include "model/particle_store.hpp"
+#include "model/particle_type.hpp"
+#include "model/wall.hpp"
+
+namespace tangle {
+
+struct SimParams {
+  double dt = 1e-6;                         // [s]
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);     // [m/s^2]
+  bool memory = true;                       // tangential (and rolling) history terms
+  double skin = -1.0;                       // Verlet skin [m]; < 0: 0.1 x smallest bounding diameter
+  bool allow_large_dt = false;              // accept dt > T_c / 10
+};
+
+struct Diagnostics {
+  double mean_speed = 0, max_speed = 0, mean_omega = 0;
+  double ke_trans = 0, ke_rot = 0;
+  std::size_t contacts = 0, wall_contacts = 0;
+  Vec3 com = Vec3::Zero();
+};
+
+// Why a set-up was refused, with what was expected.
+struct SetupError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class System {
+ public:
+  SimParams params;
+  std::vector<ParticleType> types;
+  std::vector<Wall> walls;
+  MaterialSpec particle_particle;
+  MaterialSpec particle_wall;
+  ParticleStore store;
+  ContactSet contacts;
+
+  double time = 0.0;
+  std::uint64_t step_count = 0;
+  std::uint64_t rebuild_count = 0;
+
+  // Resolves the coefficients of every material pair, checks the time step against
+  // T_c / 10, builds the neighbour lists and evaluates the initial forces. Call after
+  // changing types, walls, materials or adding particles. `carry` restores contact
+  // history (from a checkpoint).
+  void prepare(std::span<const KeyedHistory> carry = {});
+
+  // One velocity-Verlet step of dt.
+  void step();
+
+  // Forces on the current state (no integration). Public for tests.
+  void compute_forces();
+
+  // Call when a wall was moved by hand (the gate): its displacement since the last
+  // rebuild counts against the skin.
+  void wall_moved(double displacement) { wall_disp_ += displacement; }
+
+  Diagnostics diagnostics() const;
+  double skin() const { return skin_; }
+  // Smallest contact time T_c over all material pairs, and the pair it belongs to.
+  double min_contact_time(std::string* which = nullptr) const;
+
+  // Every touching contact, keyed by ids (for checkpoints).
+  std::vector<KeyedHistory> history() const;
+
+ private:
+  void resolve_coefficients();
+  void rebuild();
+  template <bool Memory, bool Rolling>
+  void compute_forces_impl();
+
+  std::vector<ContactCoeffs> pp_coeffs_;  // [type_a * ntypes + type_b]
+  std::vector<ContactCoeffs> pw_coeffs_;  // [type * nwalls + wall]
+  std::vector<double> pp_reff_;           // reduced radius R_ij of (A5) per piece-type pair
+  std::vector<double> radius_;            // bounding radius per storage index
+  std::vector<std::uint32_t> perm_;
+  std::vector<IndexPair> candidates_;
+  std::vector<KeyedHistory> carry_;
+  CellGrid grid_;
+  double skin_ = 0.0;
+  double max_bounding_ = 0.0;
+  double wall_disp_ = 0.0;
+  bool rolling_ = false;
+  bool prepared_ = false;
+};
+
+}  // namespace tangle
