@@ -11,8 +11,17 @@ function(tangle_test name)
 endfunction()
 
 # --- kernels ---
+tangle_test(contact_params_test kernels/contact_params_test.cpp)
+tangle_test(contact_law_test kernels/contact_law_test.cpp)
+tangle_test(rigid_body_test kernels/rigid_body_test.cpp)
 # --- model ---
 # --- broadphase ---
+tangle_test(cell_grid_test broadphase/cell_grid_test.cpp)
 # --- contacts ---
 # --- solver ---
+tangle_test(impact_test solver/impact_test.cpp)
+tangle_test(rolling_test solver/rolling_test.cpp)
+tangle_test(slope_test solver/slope_test.cpp)
+tangle_test(determinism_test solver/determinism_test.cpp)
+tangle_test(settling_test solver/settling_test.cpp)
 # --- io / app ---

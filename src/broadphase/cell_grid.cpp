@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include "solver/parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -32,7 +34,7 @@ void CellGrid::sort(std::span<const Vec3> x, double min_cell, std::vector<std::u
 
   cell_of_.resize(n);
   const double inv = 1.0 / cell_;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     int c[3];
     for (int d = 0; d < 3; ++d)
@@ -61,7 +63,7 @@ void CellGrid::find_pairs(std::span<const Vec3> x, std::span<const double> r, do
   const long cells = static_cast<long>(cell_count());
   const int nx = n_[0], ny = n_[1], nz = n_[2];
   int used_threads = 1;
-#pragma omp parallel
+#pragma omp parallel if (x.size() >= kMinParallel)
   {
     const int tid = omp_get_thread_num();
 #pragma omp single

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "solver/parallel.hpp"
+
 namespace tangle {
 
 void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const {
@@ -116,7 +118,7 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     const std::uint64_t other_piece = side_b ? p.pa : p.pb;
     return (partner << 32) | (own_piece << 16) | other_piece;
   };
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i)
     std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
               [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });

@@ -1,5 +1,7 @@
 #include "model/particle_store.hpp"
 
+#include "solver/parallel.hpp"
+
 
 namespace tangle {
 
@@ -41,7 +43,7 @@ template <class T>
 void permute_field(std::vector<T>& field, std::span<const std::uint32_t> perm) {
   const std::size_t n = field.size();
   std::vector<T> tmp(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t k = 0; k < n; ++k) tmp[k] = field[perm[k]];
   field.swap(tmp);
 }

@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "kernels/rigid_body.hpp"
+#include "solver/parallel.hpp"
 
 namespace tangle {
 
@@ -83,7 +84,7 @@ void System::resolve_coefficients() {
   }
 }
 
-void System::prepare(std::span<const KeyedHistory> carry) {
+void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
   if (types.empty()) throw SetupError("no particle types defined");
   for (const ParticleType& t : types)
     if (t.mass <= 0.0 || t.pieces.empty())
@@ -113,7 +114,7 @@ void System::prepare(std::span<const KeyedHistory> carry) {
     carry_.assign(carry.begin(), carry.end());
   }
   rebuild();
-  compute_forces();
+  if (!forces_valid) compute_forces();
   prepared_ = true;
 }
 
@@ -123,7 +124,7 @@ void System::rebuild() {
   store.permute(perm_);
   const std::size_t n = store.size();
   radius_.resize(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     radius_[i] = types[store.type[i]].bounding_radius;
     store.x_ref[i] = store.x[i];
@@ -139,7 +140,7 @@ void System::step() {
   const double dt = params.dt;
   const std::size_t n = store.size();
   double max_disp = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_disp)
+#pragma omp parallel for schedule(static) reduction(max : max_disp) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types[store.type[i]];
     kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
@@ -165,7 +166,7 @@ void System::step() {
     rebuild();
   }
   compute_forces();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types[store.type[i]];
     kick(store.v[i], store.f[i], 1.0 / t.mass, dt);
@@ -201,7 +202,7 @@ void System::compute_forces_impl() {
     return x[i] + q[i] * t.pieces[p].position;
   };
 
-#pragma omp parallel
+#pragma omp parallel if (n >= kMinParallel)
   {
 #pragma omp for schedule(static) nowait
     for (std::size_t k = 0; k < np; ++k) {
@@ -313,7 +314,7 @@ Diagnostics System::diagnostics() const {
     Vec3 mx = Vec3::Zero();
   };
   std::vector<Partial> part(nb);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t b = 0; b < nb; ++b) {
     Partial p;
     const std::size_t e = std::min(n, (b + 1) * kReduceBlock);

@@ -55,8 +55,10 @@ class System {
   // Resolves the coefficients of every material pair, checks the time step against
   // T_c / 10, builds the neighbour lists and evaluates the initial forces. Call after
   // changing types, walls, materials or adding particles. `carry` restores contact
-  // history (from a checkpoint).
-  void prepare(std::span<const KeyedHistory> carry = {});
+  // history (from a checkpoint). With forces_valid the store's f and t are kept
+  // (a restart): evaluating the law again would advance the tangential history a
+  // second time and use full-step instead of half-step velocities.
+  void prepare(std::span<const KeyedHistory> carry = {}, bool forces_valid = false);
 
   // One velocity-Verlet step of dt.
   void step();

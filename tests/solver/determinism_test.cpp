@@ -1,0 +1,108 @@
+// Determinism is first-class (DESIGN.md decision 3): the same bits for 1 and 2
+// threads, and for any storage order of the particles (what a re-sort by cell or a
+// restart from a checkpoint changes).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cstring>
+#include <numeric>
+#include <random>
+
+#include "solver/scenes.hpp"
+
+namespace tangle {
+namespace {
+
+struct StateById {
+  std::vector<Vec3> x, v, w;
+  std::vector<Quat> q;
+};
+
+StateById by_id(const System& s) {
+  StateById r;
+  const std::size_t n = s.store.size();
+  r.x.resize(n);
+  r.v.resize(n);
+  r.w.resize(n);
+  r.q.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t id = s.store.id[k];
+    r.x[id] = s.store.x[k];
+    r.v[id] = s.store.v[k];
+    r.w[id] = s.store.w[k];
+    r.q[id] = s.store.q[k];
+  }
+  return r;
+}
+
+// Number of particles whose state differs in any bit.
+std::size_t bit_differences(const StateById& a, const StateById& b) {
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.x.size(); ++i) {
+    const bool same = std::memcmp(a.x[i].data(), b.x[i].data(), sizeof(Vec3)) == 0 &&
+                      std::memcmp(a.v[i].data(), b.v[i].data(), sizeof(Vec3)) == 0 &&
+                      std::memcmp(a.w[i].data(), b.w[i].data(), sizeof(Vec3)) == 0 &&
+                      std::memcmp(a.q[i].coeffs().data(), b.q[i].coeffs().data(), sizeof(Quat)) == 0;
+    diff += same ? 0 : 1;
+  }
+  return diff;
+}
+
+// A packing of 5000 spheres falling from its lattice into contact (15 ms).
+const System& settling_start() {
+  static System sys = [] {
+    System s;
+    PackingSpec p;
+    p.count = 5000;
+    p.radius = 1e-3;
+    p.aspect = 1.0;
+    build_sphere_packing(s, p, false);
+    s.particle_particle.mu_r = 0.1;  // exercise the rolling terms too
+    s.particle_wall.mu_r = 0.1;
+    s.prepare();
+    for (int k = 0; k < 7000; ++k) s.step();  // contacts with history exist from here on
+    return s;
+  }();
+  return sys;
+}
+
+StateById run_steps(System s, int threads, int steps) {
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  for (int k = 0; k < steps; ++k) s.step();
+  omp_set_num_threads(saved);
+  return by_id(s);
+}
+
+TEST(Determinism, SameBitsForOneAndTwoThreads) {
+  const System& start = settling_start();
+  ASSERT_GT(start.diagnostics().contacts, 1000u) << "the packing should be in contact already";
+  const StateById one = run_steps(start, 1, 2000);
+  const StateById two = run_steps(start, 2, 2000);
+  EXPECT_EQ(bit_differences(one, two), 0u);
+  // And the run did move: the comparison is not between two frozen states.
+  const StateById initial = by_id(start);
+  EXPECT_GT(bit_differences(one, initial), start.store.size() / 2);
+}
+
+TEST(Determinism, SameBitsForAnyStorageOrder) {
+  const System& start = settling_start();
+  System shuffled = start;
+  // Permute the storage at random, carry the history by ids, rebuild: what a restart does.
+  const std::vector<KeyedHistory> hist = shuffled.history();
+  ASSERT_FALSE(hist.empty());
+  std::vector<std::uint32_t> perm(shuffled.store.size());
+  std::iota(perm.begin(), perm.end(), 0u);
+  std::mt19937_64 rng(3);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  shuffled.store.permute(perm);
+  shuffled.contacts = ContactSet{};
+  shuffled.prepare(hist, /*forces_valid=*/true);
+  const StateById a = run_steps(start, 2, 500);
+  const StateById b = run_steps(shuffled, 2, 500);
+  EXPECT_EQ(bit_differences(a, b), 0u);
+}
+
+}  // namespace
+}  // namespace tangle
