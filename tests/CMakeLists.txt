@@ -6,6 +6,7 @@ function(tangle_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tangle_core GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE TANGLE_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "TANGLE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
@@ -25,3 +26,20 @@ tangle_test(slope_test solver/slope_test.cpp)
 tangle_test(determinism_test solver/determinism_test.cpp)
 tangle_test(settling_test solver/settling_test.cpp)
 # --- io / app ---
+tangle_test(case_file_test io/case_file_test.cpp)
+
+# The command line itself: `tangle params` reproduces Table II of the paper.
+add_test(NAME app.params_table2
+  COMMAND tangle params --density 2500 --radius 1e-3 --en 0.45 --et 0.3 --delta-max 5e-6 --vmax 2.6205 --json)
+set_tests_properties(app.params_table2 PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"kn\": 73[0-9][0-9][0-9][0-9]\\.[0-9]*, .*\"kt\": 22[0-9][0-9][0-9][0-9]\\.")
+add_test(NAME app.params_help COMMAND tangle params --help)
+set_tests_properties(app.params_help PROPERTIES PASS_REGULAR_EXPRESSION "--delta-max.*--vmax.*--mu-r")
+add_test(NAME app.run_bad_case COMMAND tangle run ${PROJECT_SOURCE_DIR}/tests/data/bad_unknown_key.toml)
+set_tests_properties(app.run_bad_case PROPERTIES WILL_FAIL FALSE
+  PASS_REGULAR_EXPRESSION "bad_unknown_key.toml:4: unknown key 'simulation.time_step'")
+# A complete tiny dam-break through the command line, to rest.
+add_test(NAME app.run_tiny_dambreak
+  COMMAND tangle run ${PROJECT_SOURCE_DIR}/data/cases/spheres_demo.toml --quiet
+          --set fill.count=200 --set run.t_max=0.3 -o ${CMAKE_CURRENT_BINARY_DIR}/runs/tiny)
+set_tests_properties(app.run_tiny_dambreak PROPERTIES PASS_REGULAR_EXPRESSION "regime (collapsed|fractured)")

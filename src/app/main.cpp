@@ -15,8 +15,9 @@
 
 namespace {
 
-int cmd_run(const std::string& path, bool quiet, int threads, const std::string& out) {
-  tangle::CaseConfig c = tangle::load_case(path);
+int cmd_run(const std::string& path, bool quiet, int threads, const std::string& out,
+            const std::vector<std::string>& sets) {
+  tangle::CaseConfig c = tangle::load_case(path, sets);
   if (threads > 0) c.threads = threads;
   if (!out.empty()) c.output_dir = out;
   if (c.threads > 0) omp_set_num_threads(c.threads);
@@ -93,6 +94,8 @@ int main(int argc, char** argv) {
   run->add_option("-t,--threads", threads, "OpenMP threads (default: the case's, else all)")
       ->check(CLI::NonNegativeNumber);
   run->add_option("-o,--out", out_dir, "Output directory (default: the case's [output] dir)");
+  std::vector<std::string> sets;
+  run->add_option("--set", sets, "Override a case key before validation: table.key=value (TOML value), repeatable");
 
   auto* params = app.add_subcommand(
       "params", "Contact parameters by the procedure of Section II C 2 (eq. 12-19, A9)");
@@ -122,7 +125,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*run) return cmd_run(case_path, quiet, threads, out_dir);
+    if (*run) return cmd_run(case_path, quiet, threads, out_dir, sets);
     if (*params) return cmd_params(pa);
   } catch (const CLI::Error& e) {
     return app.exit(e);

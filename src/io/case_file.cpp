@@ -161,7 +161,7 @@ MaterialSpec parse_material(Section& s) {
 MaterialSpec parse_material_string(const std::string& text, const std::string& where) {
   toml::table t;
   try {
-    t = toml::parse(text, where);
+    t = toml::parse(std::string_view(text), std::string_view(where));
   } catch (const toml::parse_error& e) {
     throw CaseError(fmt::format("{}:{}: {}", where, e.source().begin.line, e.description()));
   }
@@ -169,7 +169,44 @@ MaterialSpec parse_material_string(const std::string& text, const std::string& w
   return parse_material(s);
 }
 
-CaseConfig load_case(const std::string& path) {
+namespace {
+void apply_override(toml::table& root, const std::string& path, const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw CaseError(fmt::format("--set {}: expected table.key=value", text));
+  const std::string dotted = text.substr(0, eq);
+  const std::string value = text.substr(eq + 1);
+  toml::table parsed;
+  try {
+    const std::string doc = "v = " + value;
+    parsed = toml::parse(std::string_view(doc), std::string_view("--set"));
+  } catch (const toml::parse_error& e) {
+    throw CaseError(fmt::format("--set {}: the value is not TOML ({}); strings need quotes",
+                                text, e.description()));
+  }
+  toml::table* t = &root;
+  std::size_t start = 0;
+  for (;;) {
+    const auto dot = dotted.find('.', start);
+    const std::string key = dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      t->insert_or_assign(key, *parsed.get("v"));
+      return;
+    }
+    toml::node* n = t->get(key);
+    if (!n) {
+      t->insert(key, toml::table{});
+      n = t->get(key);
+    }
+    if (!n->is_table())
+      throw CaseError(fmt::format("--set {}: '{}' in {} is not a table", text, key, path));
+    t = n->as_table();
+    start = dot + 1;
+  }
+}
+}  // namespace
+
+CaseConfig load_case(const std::string& path, const std::vector<std::string>& overrides) {
   if (!std::filesystem::exists(path)) throw CaseError(fmt::format("{}: no such file", path));
   toml::table root;
   try {
@@ -178,6 +215,7 @@ CaseConfig load_case(const std::string& path) {
     throw CaseError(fmt::format("{}:{}: TOML syntax error: {}", path, e.source().begin.line,
                                 e.description()));
   }
+  for (const std::string& o : overrides) apply_override(root, path, o);
   CaseConfig c;
   c.path = path;
   c.name = std::filesystem::path(path).stem().string();
@@ -262,7 +300,7 @@ CaseConfig load_case(const std::string& path) {
 
   if (const toml::table* t = top.table("settle", false)) {
     Section s = top.sub(*t, "settle");
-    c.settle_rest_speed = s.positive("rest_speed", c.settle_rest_speed);
+    c.settle_rest_speed = s.number("rest_speed", c.settle_rest_speed, 0.0);
     c.settle_t_max = s.positive("t_max", c.settle_t_max);
     s.finish();
   }

@@ -60,7 +60,9 @@ struct CaseConfig {
 };
 
 // Reads and validates a case file; throws CaseError("file:line: message").
-CaseConfig load_case(const std::string& path);
+// `overrides` are "table.key=value" strings (TOML values) applied before validation,
+// as `tangle run --set` gives them.
+CaseConfig load_case(const std::string& path, const std::vector<std::string>& overrides = {});
 
 // Parses a material table's keys from a TOML string (tests use it); `where` names it.
 MaterialSpec parse_material_string(const std::string& toml_text, const std::string& where);

@@ -137,7 +137,10 @@ RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
     const double t = sys.time - t_settle0;
     sample("settle", t, d);
     progress("settle", t, c.settle_t_max);
-    if (t > c.run_t_min && d.mean_speed < c.settle_rest_speed) break;
+    if (t > c.run_t_min && d.mean_speed < c.settle_rest_speed) {
+      sum.reached_rest = true;
+      break;
+    }
     if (t >= c.settle_t_max) break;
   }
   sum.settle_time = sys.time - t_settle0;
@@ -155,7 +158,8 @@ RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
   for (std::size_t i = 0; i < sys.store.size(); ++i) x_before[sys.store.id[i]] = sys.store.x[i].x();
 
   Diagnostics d = sys.diagnostics();
-  for (;;) {
+  // Without a gate the case is a settling run: nothing to release.
+  for (; c.gate != GateMotion::None;) {
     for (std::size_t s = 0; s < check_steps; ++s) {
       if (gate < sys.walls.size() && sys.walls[gate].active && c.gate == GateMotion::Lift) {
         // Measured gate law, Section III A: constant acceleration up to the top speed.
@@ -170,6 +174,7 @@ RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
     const double t = sys.time - t_open;
     sample("run", t, d);
     progress("run", t, c.run_t_max);
+    sum.reached_rest = false;
     if (t > c.run_t_min && d.mean_speed < c.run_rest_speed) {
       sum.reached_rest = true;
       break;
@@ -187,7 +192,8 @@ RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
   // down), fractured (particles left but the column kept its height).
   // "Nothing" means at most 0.5 % of the particles, so a few rolling off the top
   // do not count as a collapse.
-  if (static_cast<double>(passed) <= 0.005 * static_cast<double>(sum.n)) sum.regime = "stable";
+  if (c.gate == GateMotion::None) sum.regime = "no gate";
+  else if (static_cast<double>(passed) <= 0.005 * static_cast<double>(sum.n)) sum.regime = "stable";
   else if (sum.h_inf < sum.h0 - sys.types[0].bounding_radius) sum.regime = "collapsed";
   else sum.regime = "fractured";
   sum.steps = sys.step_count;

@@ -1,0 +1,154 @@
+// Case files: every shipped case loads; bad input stops with the file, the line and
+// what was expected (DESIGN.md decision 7).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "io/case_file.hpp"
+
+namespace tangle {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path source_dir() {
+  const char* s = std::getenv("TANGLE_SOURCE_DIR");
+  return s ? fs::path(s) : fs::path(TANGLE_SOURCE_DIR_DEFAULT);
+}
+
+const char* kValid = R"([simulation]
+dt = 2.5e-6
+
+[[particles]]
+name = "bead"
+shape = "sphere"
+radius = 1.5e-3
+density = 2500.0
+
+[materials.particle_particle]
+kn = 4.5e5
+en = 0.85
+kt = 300.0
+gamma_t = 1000.0
+mu = 0.46
+
+[materials.particle_wall]
+en = 0.7
+et = 0.5
+delta_max = 1.5e-5
+v_max = 1.0
+mu = 0.62
+
+[gate]
+x = 0.04
+
+[fill]
+type = "bead"
+count = 10
+)";
+
+std::string write_case(const std::string& text, const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("tangle_case_test_" + name + ".toml");
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+// Loads `text` and returns the error message, or "" if it loaded.
+std::string error_of(const std::string& text, const std::string& name) {
+  try {
+    load_case(write_case(text, name));
+  } catch (const CaseError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << from;
+  return s.replace(p, from.size(), to);
+}
+
+TEST(CaseFile, ValidCaseLoadsWithDefaults) {
+  const CaseConfig c = load_case(write_case(kValid, "valid"));
+  EXPECT_DOUBLE_EQ(c.sim.dt, 2.5e-6);
+  EXPECT_TRUE(c.sim.memory);
+  EXPECT_EQ(c.sim.gravity, Vec3(0, 0, -9.81));
+  ASSERT_EQ(c.types.size(), 1u);
+  EXPECT_FALSE(c.particle_particle.from_procedure);
+  EXPECT_DOUBLE_EQ(c.particle_particle.gamma_t, 1000.0);
+  EXPECT_TRUE(c.particle_wall.from_procedure);
+  EXPECT_DOUBLE_EQ(c.box_length, 0.64);  // Fig. 4a box by default
+  EXPECT_EQ(c.gate, GateMotion::Instant);
+  EXPECT_DOUBLE_EQ(c.fill_length, 0.04);  // the column fills up to the gate
+  EXPECT_DOUBLE_EQ(c.gate_acceleration, 43.0);
+}
+
+TEST(CaseFile, UnknownKeyNamesFileLineAndKey) {
+  const std::string e = error_of(replace(kValid, "dt = 2.5e-6", "dt = 2.5e-6\ndtt = 1"), "unknown");
+  EXPECT_NE(e.find("tangle_case_test_unknown.toml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key 'simulation.dtt'"), std::string::npos) << e;
+}
+
+TEST(CaseFile, MissingRequiredKey) {
+  const std::string e = error_of(replace(kValid, "count = 10\n", ""), "missing");
+  EXPECT_NE(e.find("fill.count"), std::string::npos) << e;
+  EXPECT_NE(e.find("required key is missing"), std::string::npos) << e;
+}
+
+TEST(CaseFile, BadValuesSayWhatWasExpected) {
+  std::string e = error_of(replace(kValid, "en = 0.85", "en = 1.5"), "range");
+  EXPECT_NE(e.find("tangle_case_test_range.toml:12:"), std::string::npos) << e;
+  EXPECT_NE(e.find("materials.particle_particle.en"), std::string::npos) << e;
+  EXPECT_NE(e.find("out of range"), std::string::npos) << e;
+  e = error_of(replace(kValid, "dt = 2.5e-6", "dt = \"fast\""), "type");
+  EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+  e = error_of(replace(kValid, "shape = \"sphere\"", "shape = \"blob\""), "enum");
+  EXPECT_NE(e.find("\"blob\" is not one of"), std::string::npos) << e;
+  e = error_of(replace(kValid, "type = \"bead\"", "type = \"grain\""), "ref");
+  EXPECT_NE(e.find("no [[particles]] type named \"grain\""), std::string::npos) << e;
+  e = error_of(replace(kValid, "kn = 4.5e5", "kn = 4.5e5\ndelta_max = 1e-5"), "both");
+  EXPECT_NE(e.find("not both"), std::string::npos) << e;
+  e = error_of(replace(kValid, "x = 0.04", "x = 0.04\nmotion = \"slow\""), "motion");
+  EXPECT_NE(e.find("gate.motion"), std::string::npos) << e;
+}
+
+TEST(CaseFile, SyntaxErrorNamesTheLine) {
+  const std::string e = error_of(replace(kValid, "mu = 0.46", "mu = = 0.46"), "syntax");
+  EXPECT_NE(e.find("tangle_case_test_syntax.toml:15:"), std::string::npos) << e;
+  EXPECT_NE(e.find("TOML syntax error"), std::string::npos) << e;
+}
+
+TEST(CaseFile, MissingFile) {
+  try {
+    load_case("/nonexistent/case.toml");
+    FAIL();
+  } catch (const CaseError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/case.toml: no such file"), std::string::npos);
+  }
+}
+
+TEST(CaseFile, OverridesApplyBeforeValidation) {
+  const std::string p = write_case(kValid, "override");
+  const CaseConfig c = load_case(p, {"simulation.memory=false", "fill.count=20", "gate.motion=\"lift\""});
+  EXPECT_FALSE(c.sim.memory);
+  EXPECT_EQ(c.fill_count, 20u);
+  EXPECT_EQ(c.gate, GateMotion::Lift);
+  EXPECT_THROW(load_case(p, {"simulation.bogus=1"}), CaseError);
+  EXPECT_THROW(load_case(p, {"fill.count=twenty"}), CaseError);
+}
+
+TEST(CaseFile, EveryShippedCaseLoads) {
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(source_dir() / "data" / "cases")) {
+    if (e.path().extension() != ".toml") continue;
+    EXPECT_NO_THROW(load_case(e.path().string())) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 2);
+}
+
+}  // namespace
+}  // namespace tangle
