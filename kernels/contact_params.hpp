@@ -96,6 +96,36 @@ inline double rolling_damping(double eta_n, double mu_r, double radius) {
   return 3.0 * eta_n * mu_r * mu_r * radius * radius;
 }
 
+// Restitution actually produced by eq. (5), whose max(., 0) ends the contact when the
+// force vanishes, before the overlap does (Schwager & Poeschel 2007). With
+// x = gamma_n / omega: the force k_n delta + eta_n d(delta)/dt vanishes at
+// omega t* = pi - atan(2 x / (1 - x^2)), and the spheres leave with
+// e = exp(-x omega t*) (cos(omega t*) - x sin(omega t*)) (in magnitude). Eq. (11) is
+// the unclipped exp(-x pi); the clipped value is higher: by 0.5 % at e_n = 0.85,
+// by 10 % at e_n = 0.5.
+inline double clipped_restitution(double kn, double eta_n, double m_eff) {
+  const double gamma = eta_n / (2.0 * m_eff);
+  const double omega0_2 = kn / m_eff;
+  if (gamma * gamma >= 0.5 * omega0_2) return 0.0;  // strongly overdamped: no clean rebound formula
+  const double omega = std::sqrt(omega0_2 - gamma * gamma);
+  const double x = gamma / omega;
+  const double phase = std::numbers::pi - std::atan2(2.0 * x, 1.0 - x * x);
+  return std::exp(-x * phase) * -(std::cos(phase) - x * std::sin(phase));
+}
+
+// The eta_n for which eq. (5) with its clipping gives exactly the restitution e_n
+// (bisection on the monotone clipped_restitution; a relative precision of 1e-14).
+inline double eta_n_exact_restitution(double kn, double e_n, double m_eff) {
+  if (e_n >= 1.0) return 0.0;
+  double lo = 0.0, hi = eta_n_from_restitution(kn, e_n, m_eff);
+  while (clipped_restitution(kn, hi, m_eff) > e_n) hi *= 2.0;
+  for (int it = 0; it < 200 && hi - lo > 1e-14 * hi; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (clipped_restitution(kn, mid, m_eff) > e_n ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 // Steps 2-4 of Section II C 2, then (A9) and the time step T_c / 20.
 inline ContactParams contact_params_from_procedure(const ContactParamInputs& in) {
   ContactParams p;

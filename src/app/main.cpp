@@ -55,12 +55,14 @@ int cmd_params(const ParamsArgs& a) {
   in.radius = a.radius.value_or(0.0);
   in.tangential_factor = a.factor;
   const tangle::ContactParams p = tangle::contact_params_from_procedure(in);
+  const double en_eff = tangle::clipped_restitution(p.kn, p.eta_n, in.m_eff);
   if (a.json) {
     std::string s = fmt::format(
         "{{\"m_eff\": {:.10g}, \"kn\": {:.10g}, \"eta_n\": {:.10g}, \"gamma_n\": {:.10g}, "
         "\"kt\": {:.10g}, \"eta_t\": {:.10g}, \"gamma_t\": {:.10g}, \"Tc\": {:.10g}, \"dt\": {:.10g}",
         in.m_eff, p.kn, p.eta_n, p.gamma_n, p.kt, p.eta_t, p.gamma_t, p.Tc, p.dt);
     if (a.mu_r > 0.0) s += fmt::format(", \"kr\": {:.10g}, \"eta_r\": {:.10g}", p.kr, p.eta_r);
+    s += fmt::format(", \"en_effective\": {:.10g}", en_eff);
     std::cout << s << "}\n";
   } else {
     std::cout << fmt::format(
@@ -70,8 +72,9 @@ int cmd_params(const ParamsArgs& a) {
         "k_t     = {:.6g} N/m      (eq. 18)\n"
         "eta_t   = {:.6g} N s/m    (eq. 19), gamma_t = {:.6g} 1/s\n"
         "T_c     = {:.6g} s        (eq. 12)\n"
-        "dt      = {:.6g} s        (T_c / 20)\n",
-        in.m_eff, p.kn, p.eta_n, p.gamma_n, p.kt, p.eta_t, p.gamma_t, p.Tc, p.dt);
+        "dt      = {:.6g} s        (T_c / 20)\n"
+        "e_n as eq. (5) clips the force: {:.6g} (damping = \"exact\" in a case file restores {:.6g})\n",
+        in.m_eff, p.kn, p.eta_n, p.gamma_n, p.kt, p.eta_t, p.gamma_t, p.Tc, p.dt, en_eff, in.e_n);
     if (a.mu_r > 0.0)
       std::cout << fmt::format("k_r     = {:.6g} N m/rad  (eq. A9)\neta_r   = {:.6g} N m s/rad (eq. A9)\n",
                                p.kr, p.eta_r);

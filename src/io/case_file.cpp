@@ -134,6 +134,7 @@ MaterialSpec parse_material(Section& s) {
   m.en = s.number("en", std::nullopt, 0.0, 1.0, true);
   m.mu = s.number("mu", std::nullopt, 0.0, 10.0);
   m.mu_r = s.number("mu_r", 0.0, 0.0, 10.0);
+  m.exact_restitution = s.string("damping", "eq17", {"eq17", "exact"}) == "exact";
   const bool direct = s.has("kn");
   const bool procedure = s.has("delta_max") || s.has("v_max") || s.has("et");
   if (direct && procedure)

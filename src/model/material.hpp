@@ -15,6 +15,10 @@ struct MaterialSpec {
   double en = 1.0;        // normal restitution
   double mu = 0.0;        // Coulomb coefficient
   double mu_r = 0.0;      // rolling friction coefficient (spheres); 0 = off
+  // false: eta_n from eq. (17), as in the paper; the clipping of eq. (5) then makes the
+  // actual restitution higher than e_n (0.5 % at e_n = 0.85, 10 % at 0.5).
+  // true: eta_n chosen so that the clipped law restitutes exactly e_n.
+  bool exact_restitution = false;
   // Direct coefficients.
   double kn = 0.0;        // [N/m]
   double kt = 0.0;        // [N/m]
@@ -54,6 +58,7 @@ inline ContactCoeffs resolve_material(const MaterialSpec& s, double m_eff, doubl
     c.kt = s.kt;
     c.eta_t = 2.0 * m_eff * s.gamma_t;
   }
+  if (s.exact_restitution) c.eta_n = eta_n_exact_restitution(c.kn, s.en, m_eff);
   if (s.mu_r > 0.0) {
     c.kr = s.kr >= 0.0 ? s.kr : rolling_stiffness(c.kn, s.mu_r, rolling_radius);
     c.eta_r = s.eta_r >= 0.0 ? s.eta_r : rolling_damping(c.eta_n, s.mu_r, rolling_radius);
