@@ -70,7 +70,9 @@ TEST(ContactParams, Eq12AgreesWithEq11) {
     const double e_eq11 = std::exp(-gamma * kPi / omega);
     EXPECT_LT(rel_err(e_eq11, c.e_n), 1e-12) << "e_n = " << c.e_n;
     // Eq. (15): zeta = omega / gamma = -pi / ln(e_n) (skip e_n = 1, where gamma = 0).
-    if (c.e_n < 1.0) EXPECT_LT(rel_err(omega / gamma, -kPi / std::log(c.e_n)), 1e-12);
+    if (c.e_n < 1.0) {
+      EXPECT_LT(rel_err(omega / gamma, -kPi / std::log(c.e_n)), 1e-12);
+    }
   }
 }
 
@@ -169,8 +171,10 @@ TEST(ContactParams, TableTwoOfThePaper) {
   EXPECT_NEAR(p.kn, 7.34e5, 0.01 * 7.34e5);
   EXPECT_NEAR(p.kt, 2.26e5, 0.01 * 2.26e5);
   EXPECT_NEAR(p.gamma_t, 4.0e4, 0.01 * 4.0e4);
-  // The table's time step 5e-7 s is below the recommended T_c / 20.
-  EXPECT_LT(5.0e-7, p.dt);
+  // The table's time step 5e-7 s is T_c / 17 (T_c = 8.65e-6 s): a little above the
+  // recommended T_c / 20, well below the T_c / 10 the engine accepts.
+  EXPECT_GT(5.0e-7, p.dt);
+  EXPECT_LT(5.0e-7, p.Tc / 10.0);
   EXPECT_LT(rel_err(p.dt, p.Tc / 20.0), 1e-15);
   EXPECT_LT(rel_err(p.gamma_n, p.eta_n / (2.0 * in.m_eff)), 1e-15);
   EXPECT_LT(rel_err(p.gamma_t, p.eta_t / (2.0 * in.m_eff)), 1e-15);
