@@ -175,16 +175,23 @@ void System::step() {
 }
 
 void System::compute_forces() {
-  if (params.memory) {
-    if (rolling_) compute_forces_impl<true, true>();
-    else compute_forces_impl<true, false>();
-  } else {
-    if (rolling_) compute_forces_impl<false, true>();
-    else compute_forces_impl<false, false>();
+  // One dispatch per step into a loop specialised for the model variant (STYLE.md).
+  bool spheres = true;
+  for (const ParticleType& t : types) spheres = spheres && t.single_sphere;
+  const int variant = (params.memory ? 4 : 0) + (rolling_ ? 2 : 0) + (spheres ? 1 : 0);
+  switch (variant) {
+    case 0: compute_forces_impl<false, false, false>(); break;
+    case 1: compute_forces_impl<false, false, true>(); break;
+    case 2: compute_forces_impl<false, true, false>(); break;
+    case 3: compute_forces_impl<false, true, true>(); break;
+    case 4: compute_forces_impl<true, false, false>(); break;
+    case 5: compute_forces_impl<true, false, true>(); break;
+    case 6: compute_forces_impl<true, true, false>(); break;
+    default: compute_forces_impl<true, true, true>(); break;
   }
 }
 
-template <bool Memory, bool Rolling>
+template <bool Memory, bool Rolling, bool SpheresOnly>
 void System::compute_forces_impl() {
   const double dt = params.dt;
   const std::size_t nt = types.size(), nw = walls.size();
@@ -197,9 +204,16 @@ void System::compute_forces_impl() {
   const std::uint16_t* type = store.type.data();
   ContactSet& cs = contacts;
 
+  const double* rad = radius_.data();
+  // SpheresOnly: every particle is one sphere at its centre of mass, so the piece is
+  // the particle (its radius is the bounding radius cached at the rebuild).
   auto piece_centre = [&](std::uint32_t i, const ParticleType& t, std::uint16_t p) -> Vec3 {
-    if (t.single_sphere) return x[i];
+    if (SpheresOnly || t.single_sphere) return x[i];
     return x[i] + q[i] * t.pieces[p].position;
+  };
+  auto piece_radius = [&](std::uint32_t i, const ParticleType& t, std::uint16_t p) -> double {
+    if constexpr (SpheresOnly) return rad[i];
+    return t.pieces[p].radius;
   };
 
 #pragma omp parallel if (n >= kMinParallel)
@@ -210,7 +224,7 @@ void System::compute_forces_impl() {
       const std::uint32_t a = pc.a, b = pc.b;
       const ParticleType& ta = types[type[a]];
       const ParticleType& tb = types[type[b]];
-      const double ra = ta.pieces[pc.pa].radius, rb = tb.pieces[pc.pb].radius;
+      const double ra = piece_radius(a, ta, pc.pa), rb = piece_radius(b, tb, pc.pb);
       const Vec3 ca = piece_centre(a, ta, pc.pa);
       const Vec3 cb = piece_centre(b, tb, pc.pb);
       const Vec3 d = ca - cb;
@@ -251,7 +265,7 @@ void System::compute_forces_impl() {
       const Wall& wall = walls[wc.wall];
       const std::uint32_t i = wc.i;
       const ParticleType& t = types[type[i]];
-      const double r = t.pieces[wc.piece].radius;
+      const double r = piece_radius(i, t, wc.piece);
       const Vec3 c = piece_centre(i, t, wc.piece);
       ContactOutput& out = cs.wall_out[k];
       WallProximity pr{Vec3::UnitZ(), r};

@@ -81,7 +81,7 @@ class System {
  private:
   void resolve_coefficients();
   void rebuild();
-  template <bool Memory, bool Rolling>
+  template <bool Memory, bool Rolling, bool SpheresOnly>
   void compute_forces_impl();
 
   std::vector<ContactCoeffs> pp_coeffs_;  // [type_a * ntypes + type_b]
