@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -213,6 +214,55 @@ TEST(ContactParams, RollingA6ToA9) {
   p = contact_params_from_procedure(in);
   EXPECT_EQ(p.kr, 0.0);
   EXPECT_EQ(p.eta_r, 0.0);
+}
+
+// Independent oracle for the clipped law: RK4 on m delta'' = -max(k_n delta + eta_n
+// delta', 0) from delta = 0, delta' = v, until the overlap closes; after the force has
+// vanished the speed is constant, so delta' at the crossing is the exit speed.
+// 2e5 steps per contact: RK4's error, even across the kink of the force's slope at
+// t*, stays below 1e-10 (checked by halving the step).
+double rk4_clipped_restitution(double kn, double eta_n, double m) {
+  const double tc = kPi / std::sqrt(kn / m);
+  const double h = tc / 2e5;
+  double d = 0.0, dd = 1.0;
+  auto acc = [&](double x, double xd) { return -std::max(kn * x + eta_n * xd, 0.0) / m; };
+  for (int s = 0; s < 2000000; ++s) {
+    const double k1x = dd, k1v = acc(d, dd);
+    const double k2x = dd + 0.5 * h * k1v, k2v = acc(d + 0.5 * h * k1x, dd + 0.5 * h * k1v);
+    const double k3x = dd + 0.5 * h * k2v, k3v = acc(d + 0.5 * h * k2x, dd + 0.5 * h * k2v);
+    const double k4x = dd + h * k3v, k4v = acc(d + h * k3x, dd + h * k3v);
+    d += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+    dd += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    if (d < 0.0) return -dd;
+  }
+  return -1.0;
+}
+
+// The clipped restitution of eq. (5) (Schwager & Poeschel): above e_n, by 10 % at
+// e_n = 0.5 and 0.5 % at e_n = 0.85, against the RK4 oracle (tolerance 1e-8); and
+// the damping that restores e_n exactly (tolerance 1e-12 on the closed form, 1e-8 on
+// the oracle), which is stronger than eq. (17)'s (it must take back the extra speed).
+TEST(ContactParams, ClippedRestitutionAndExactDamping) {
+  const double m = 1.77e-5;
+  for (double e_n : {0.3, 0.5, 0.85, 0.99}) {
+    const double kn = kn_from_max_overlap(m, e_n, 1e-5, 1.0);
+    const double eta17 = eta_n_from_restitution(kn, e_n, m);
+    const double e_clip = clipped_restitution(kn, eta17, m);
+    EXPECT_NEAR(e_clip, rk4_clipped_restitution(kn, eta17, m), 1e-8) << "e_n " << e_n;
+    EXPECT_GT(e_clip, e_n);
+    if (e_n == 0.5) {
+      EXPECT_NEAR(e_clip / e_n - 1.0, 0.1006, 5e-4);
+    }
+    if (e_n == 0.85) {
+      EXPECT_NEAR(e_clip / e_n - 1.0, 0.0054, 5e-4);
+    }
+    const double eta_x = eta_n_exact_restitution(kn, e_n, m);
+    EXPECT_GT(eta_x, eta17);
+    EXPECT_NEAR(clipped_restitution(kn, eta_x, m), e_n, 1e-12) << "e_n " << e_n;
+    EXPECT_NEAR(rk4_clipped_restitution(kn, eta_x, m), e_n, 1e-8) << "e_n " << e_n;
+  }
+  EXPECT_EQ(clipped_restitution(1e5, 0.0, 1e-5), 1.0);
+  EXPECT_EQ(eta_n_exact_restitution(1e5, 1.0, 1e-5), 0.0);
 }
 
 }  // namespace

@@ -7,14 +7,17 @@
 // free damped oscillator, but eq. (5) clips the force at zero. The dashpot term makes
 // the oscillator's force vanish at t* < T_c, where d(delta)/dt < 0; after t* the
 // clipped law applies no force (the free oscillator would pull the bodies back), so
-// the bodies leave faster than e_n v and earlier than T_c. With zeta = omega/gamma:
-//   tan(omega t*) = -2 gamma omega / (omega^2 - gamma^2)   (k_n delta + eta_n delta' = 0)
+// the bodies leave faster than e_n v and earlier than T_c. With x = gamma / omega:
+//   omega t* = pi - atan2(2 x, 1 - x^2)   (k_n delta + eta_n delta' = 0)
 //   e_eff = -delta'(t*) / v,  t_end = t* + delta(t*) / |delta'(t*)|.
-// For e_n = 0.5: e_eff = 0.5503 (+10 %), t_end = 0.9957 T_c; for e_n = 0.85: e_eff =
-// 0.8546 (+0.54 %), t_end = 0.99994 T_c. The restitution is therefore checked against
-// e_eff, the exact value for the law as specified (eq. 5 with its max), and the
-// deviation from e_n is printed; the maximum overlap (reached before t*) is exactly
-// eq. (13).
+// With eta_n from eq. (17): e_eff = 0.5503 (+10 %) and t_end = 0.9957 T_c for e_n =
+// 0.5; e_eff = 0.8546 (+0.54 %) and t_end = 0.99994 T_c for e_n = 0.85. So the runs
+// are made twice: with the paper's damping (MaterialSpec::exact_restitution = false),
+// checked against e_eff, the exact value for the law as specified; and with the
+// damping that makes the clipped law restitute e_n (exact_restitution = true),
+// checked against e_n itself. Every reference below is computed from the
+// coefficients the engine resolved (resolve_material), by the closed forms of this
+// file, independently of the kernel's clipped_restitution.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -44,23 +47,7 @@ constexpr double kV = 1.0;
 
 double sphere_mass() { return kRho * 4.0 / 3.0 * kPi * kR * kR * kR; }
 
-// Exact response of the clipped linear spring-dashpot (see the file comment) to a
-// unit-speed impact: restitution and duration in units of eq. (12)'s T_c.
-struct ClippedImpact {
-  double restitution;
-  double duration_over_tc;
-};
-ClippedImpact clipped_impact(double e_n) {
-  if (e_n >= 1.0) return {1.0, 1.0};
-  const double omega = 1.0, gamma = -std::log(e_n) / kPi;  // gamma / omega = 1 / zeta
-  const double ts = (kPi - std::atan2(2.0 * gamma * omega, omega * omega - gamma * gamma)) / omega;
-  const double d = std::exp(-gamma * ts) * std::sin(omega * ts) / omega;
-  const double dd =
-      std::exp(-gamma * ts) * (std::cos(omega * ts) - gamma / omega * std::sin(omega * ts));
-  return {-dd, (ts + d / -dd) / (kPi / omega)};
-}
-
-MaterialSpec procedure_material(double e_n, double e_t, double mu) {
+MaterialSpec procedure_material(double e_n, double e_t, double mu, bool exact = false) {
   MaterialSpec s;
   s.from_procedure = true;
   s.en = e_n;
@@ -68,149 +55,173 @@ MaterialSpec procedure_material(double e_n, double e_t, double mu) {
   s.mu = mu;
   s.delta_max = kDeltaMax;
   s.v_max = kV;
+  s.exact_restitution = exact;
   return s;
+}
+
+// Closed forms of the clipped linear spring-dashpot (file comment) for the resolved
+// k_n, eta_n and reduced mass, at impact speed kV.
+struct Reference {
+  double restitution;  // e_eff, exit / approach speed
+  double duration;     // t_end: the overlap closes [s]
+  double tc;           // pi / omega, eq. (12) for these coefficients [s]
+  double max_overlap;  // eq. (13) with T_max of eq. (15) [m]
+};
+Reference clipped_reference(const ContactCoeffs& c, double m_eff) {
+  const double gamma = c.eta_n / (2.0 * m_eff);
+  const double omega = std::sqrt(c.kn / m_eff - gamma * gamma);
+  const double x = gamma / omega;
+  Reference r;
+  r.tc = kPi / omega;
+  const double t_max = (x > 0.0 ? std::atan(1.0 / x) : 0.5 * kPi) / omega;
+  r.max_overlap = kV / omega * std::exp(-gamma * t_max) * std::sin(omega * t_max);
+  if (x == 0.0) {
+    r.restitution = 1.0;
+    r.duration = r.tc;
+    return r;
+  }
+  const double ts = (kPi - std::atan2(2.0 * x, 1.0 - x * x)) / omega;
+  const double d = kV / omega * std::exp(-gamma * ts) * std::sin(omega * ts);
+  const double dd = kV * std::exp(-gamma * ts) * (std::cos(omega * ts) - x * std::sin(omega * ts));
+  r.restitution = -dd / kV;
+  r.duration = ts + d / -dd;
+  return r;
 }
 
 struct ImpactResult {
   double restitution = 0;  // separation / approach speed
   double duration = 0;     // steps with the contact active x dt [s]
   double max_overlap = 0;  // [m]
-  double tc = 0;           // eq. (12) [s]
-  double delta13 = 0;      // eq. (13) [m]
   double dt = 0;
+  Reference ref{};
 };
 
-// Two equal spheres approaching head-on at relative speed kV, m_ij = m / 2.
-ImpactResult sphere_sphere(double e_n, double e_t, int steps_per_tc) {
-  const double m_eff = 0.5 * sphere_mass();
-  const double kn = kn_from_max_overlap(m_eff, e_n, kDeltaMax, kV);
+struct ImpactCase {
+  double e_n;
+  int steps_per_tc;  // dt = T_c / steps_per_tc, T_c of eq. (12)
+  bool exact;        // MaterialSpec::exact_restitution
+};
+
+// Two equal spheres approaching head-on at relative speed kV (m_ij = m / 2), or one
+// sphere falling onto a plane at kV (m_ij = m).
+ImpactResult head_on(const ImpactCase& ic, bool wall) {
+  const double m_eff = wall ? sphere_mass() : 0.5 * sphere_mass();
+  const MaterialSpec spec = procedure_material(ic.e_n, 0.5, 0.5, ic.exact);
   ImpactResult r;
-  r.tc = contact_time(kn, e_n, m_eff);
-  r.delta13 = max_overlap(kn, e_n, m_eff, kV);
-  r.dt = r.tc / steps_per_tc;
+  r.ref = clipped_reference(resolve_material(spec, m_eff, kR), m_eff);
+  const double kn = kn_from_max_overlap(m_eff, ic.e_n, kDeltaMax, kV);
+  const double tc12 = contact_time(kn, ic.e_n, m_eff);
+  r.dt = tc12 / ic.steps_per_tc;
 
   System sys;
   sys.params.dt = r.dt;
   sys.params.gravity = Vec3::Zero();
   sys.params.memory = true;
   sys.types.push_back(make_sphere_type("bead", kR, kRho));
-  sys.particle_particle = procedure_material(e_n, e_t, 0.5);
-  sys.particle_wall = sys.particle_particle;
-  // Start 0.2 T_c before contact, off the step grid by an irrational fraction.
-  const double gap = 0.5 * kV * r.tc * (0.2 + 0.3183 / steps_per_tc);
-  sys.store.add(0, Vec3(-kR - gap, 0, 0), Quat::Identity());
-  sys.store.add(0, Vec3(kR + gap, 0, 0), Quat::Identity());
-  sys.store.v[0] = Vec3(0.5 * kV, 0, 0);
-  sys.store.v[1] = Vec3(-0.5 * kV, 0, 0);
+  sys.particle_particle = spec;
+  sys.particle_wall = spec;
+  // Start 0.2 T_c before contact, off the step grid by a fraction 0.3183 of a step.
+  const double gap = kV * tc12 * (0.2 + 0.3183 / ic.steps_per_tc);
+  if (wall) {
+    Wall floor;
+    floor.name = "floor";
+    floor.kind = WallKind::Plane;
+    floor.point = Vec3::Zero();
+    floor.normal = Vec3::UnitZ();
+    sys.walls.push_back(floor);
+    sys.store.add(0, Vec3(0, 0, kR + gap), Quat::Identity());
+    sys.store.v[0] = Vec3(0, 0, -kV);
+  } else {
+    sys.store.add(0, Vec3(-kR - 0.5 * gap, 0, 0), Quat::Identity());
+    sys.store.add(0, Vec3(kR + 0.5 * gap, 0, 0), Quat::Identity());
+    sys.store.v[0] = Vec3(0.5 * kV, 0, 0);
+    sys.store.v[1] = Vec3(-0.5 * kV, 0, 0);
+  }
   sys.prepare();
 
-  int active_steps = 0;
-  const int total = static_cast<int>(1.6 * steps_per_tc);
-  for (int s = 0; s < total; ++s) {
-    sys.step();
+  // Separation speed along the normal, and the overlap, by stable id.
+  auto separation = [&] {
+    if (wall) return sys.store.v[0].z();
     const std::uint32_t a = sys.store.index_of_id[0], b = sys.store.index_of_id[1];
-    const double overlap = 2.0 * kR - (sys.store.x[b] - sys.store.x[a]).norm();
-    r.max_overlap = std::max(r.max_overlap, overlap);
-    if (sys.diagnostics().contacts > 0) ++active_steps;
-  }
-  EXPECT_EQ(sys.diagnostics().contacts, 0u) << "still in contact at the end of the run";
-  const std::uint32_t a = sys.store.index_of_id[0], b = sys.store.index_of_id[1];
-  r.restitution = (sys.store.v[b] - sys.store.v[a]).x() / kV;
-  r.duration = active_steps * r.dt;
-  return r;
-}
-
-// A sphere falling onto a plane at kV, m_ij = m.
-ImpactResult sphere_wall(double e_n, double e_t, int steps_per_tc) {
-  const double m_eff = sphere_mass();
-  const double kn = kn_from_max_overlap(m_eff, e_n, kDeltaMax, kV);
-  ImpactResult r;
-  r.tc = contact_time(kn, e_n, m_eff);
-  r.delta13 = max_overlap(kn, e_n, m_eff, kV);
-  r.dt = r.tc / steps_per_tc;
-
-  System sys;
-  sys.params.dt = r.dt;
-  sys.params.gravity = Vec3::Zero();
-  sys.params.memory = true;
-  sys.types.push_back(make_sphere_type("bead", kR, kRho));
-  sys.particle_wall = procedure_material(e_n, e_t, 0.5);
-  sys.particle_particle = sys.particle_wall;
-  Wall floor;
-  floor.name = "floor";
-  floor.kind = WallKind::Plane;
-  floor.point = Vec3::Zero();
-  floor.normal = Vec3::UnitZ();
-  sys.walls.push_back(floor);
-  const double gap = kV * r.tc * (0.2 + 0.3183 / steps_per_tc);
-  sys.store.add(0, Vec3(0, 0, kR + gap), Quat::Identity());
-  sys.store.v[0] = Vec3(0, 0, -kV);
-  sys.prepare();
-
+    return (sys.store.v[b] - sys.store.v[a]).x();
+  };
+  auto overlap = [&] {
+    if (wall) return kR - sys.store.x[0].z();
+    const std::uint32_t a = sys.store.index_of_id[0], b = sys.store.index_of_id[1];
+    return 2.0 * kR - (sys.store.x[b] - sys.store.x[a]).norm();
+  };
+  auto touching = [&] {
+    const Diagnostics d = sys.diagnostics();
+    return (wall ? d.wall_contacts : d.contacts) > 0;
+  };
   int active_steps = 0;
-  const int total = static_cast<int>(1.6 * steps_per_tc);
+  const int total = static_cast<int>(1.6 * ic.steps_per_tc);
   for (int s = 0; s < total; ++s) {
     sys.step();
-    r.max_overlap = std::max(r.max_overlap, kR - sys.store.x[0].z());
-    if (sys.diagnostics().wall_contacts > 0) ++active_steps;
+    r.max_overlap = std::max(r.max_overlap, overlap());
+    if (touching()) ++active_steps;
   }
-  EXPECT_EQ(sys.diagnostics().wall_contacts, 0u) << "still in contact at the end of the run";
-  r.restitution = sys.store.v[0].z() / kV;
+  EXPECT_FALSE(touching()) << "still in contact at the end of the run";
+  r.restitution = separation() / kV;
   r.duration = active_steps * r.dt;
   return r;
-}
-
-void report(const char* what, double e_n, int n, const ImpactResult& r) {
-  const ClippedImpact ref = clipped_impact(e_n);
-  std::printf(
-      "[%s e_n=%.2f dt=Tc/%d] e=%.6f (e_eff %.6f: %+.3f%%, e_n: %+.3f%%)  T=%.4g s (eq.12 "
-      "%+.3f%%, clipped %+.3f%%)  delta=%.5g m (eq.13 %+.3f%%)\n",
-      what, e_n, n, r.restitution, ref.restitution, 100 * (r.restitution / ref.restitution - 1),
-      100 * (r.restitution / e_n - 1), r.duration, 100 * (r.duration / r.tc - 1),
-      100 * (r.duration / (ref.duration_over_tc * r.tc) - 1), r.max_overlap,
-      100 * (r.max_overlap / r.delta13 - 1));
 }
 
 // Tolerances (from the brief of this test):
-//   restitution: 0.5 % of the exact value of the clipped law (e_eff above);
-//   duration: 2 % of T_c around the clipped law's exact duration, and around eq.
-//     (12) from T_c / 100 (the count of active steps is quantised by dt; the
-//     clipped contact is 0.43 % shorter than eq. (12) for e_n = 0.5);
+//   restitution: 0.5 % of e_eff (paper damping) or of e_n (exact damping);
+//   duration: 2 % of T_c around the clipped law's t_end, and around pi / omega
+//     (eq. 12) from T_c / 100 on: the count of active steps is quantised by dt, and
+//     at T_c / 50 one step is the whole 2 % (the clipped contact lasts 49.78 steps
+//     at e_n = 0.5, the count gives 49 or 50, on the boundary of eq. (12)'s band);
 //   maximum overlap: 2 % of eq. (13) (sampling the peak at dt loses (pi dt/T_c)^2/8).
-void check(const ImpactResult& r, double e_n) {
-  const ClippedImpact ref = clipped_impact(e_n);
-  EXPECT_NEAR(r.restitution, ref.restitution, 0.005 * ref.restitution);
-  EXPECT_NEAR(r.duration, ref.duration_over_tc * r.tc, 0.02 * r.tc);
-  // Against eq. (12) itself only from T_c / 100: at T_c / 50 one step is 2 % of T_c,
-  // the whole tolerance, and the count (49 or 50 steps for a clipped contact of
-  // 49.78 steps at e_n = 0.5) lands on the boundary.
-  if (r.tc / r.dt > 99.0) {
-    EXPECT_NEAR(r.duration, r.tc, 0.02 * r.tc);
+void check(const ImpactCase& ic, const ImpactResult& r) {
+  const double e_ref = ic.exact ? ic.e_n : r.ref.restitution;
+  if (ic.exact) {
+    EXPECT_NEAR(r.ref.restitution, ic.e_n, 1e-10) << "the exact damping misses e_n";
+  } else {
+    // Eq. (16) was solved for delta_max = 1e-5 m at this speed.
+    EXPECT_NEAR(r.ref.max_overlap, kDeltaMax, 1e-12 * kDeltaMax);
   }
-  EXPECT_NEAR(r.max_overlap, r.delta13, 0.02 * r.delta13);
-  // Eq. (16) was solved for delta_max = 1e-5 m at this speed.
-  EXPECT_NEAR(r.delta13, kDeltaMax, 1e-12 * kDeltaMax);
+  EXPECT_NEAR(r.restitution, e_ref, 0.005 * e_ref);
+  EXPECT_NEAR(r.duration, r.ref.duration, 0.02 * r.ref.tc);
+  if (ic.steps_per_tc >= 100) {
+    EXPECT_NEAR(r.duration, r.ref.tc, 0.02 * r.ref.tc);
+  }
+  EXPECT_NEAR(r.max_overlap, r.ref.max_overlap, 0.02 * r.ref.max_overlap);
+  std::printf(
+      "[%s e_n=%.2f dt=Tc/%d] e=%.6f (vs %s %+.3f%%, vs e_n %+.3f%%)  T=%.4g s (vs t_end "
+      "%+.3f%%, vs pi/omega %+.3f%%)  delta=%.5g m (vs eq.13 %+.3f%%)\n",
+      ic.exact ? "exact-damping" : "eq17-damping", ic.e_n, ic.steps_per_tc, r.restitution,
+      ic.exact ? "e_n" : "e_eff", 100 * (r.restitution / e_ref - 1),
+      100 * (r.restitution / ic.e_n - 1), r.duration, 100 * (r.duration / r.ref.duration - 1),
+      100 * (r.duration / r.ref.tc - 1), r.max_overlap,
+      100 * (r.max_overlap / r.ref.max_overlap - 1));
 }
 
-class Impact : public ::testing::TestWithParam<std::tuple<double, int>> {};
+class Impact : public ::testing::TestWithParam<std::tuple<double, int, bool>> {
+ protected:
+  ImpactCase impact_case() const {
+    const auto [e_n, n, exact] = GetParam();
+    return {e_n, n, exact};
+  }
+};
 
 TEST_P(Impact, SphereSphereHeadOn) {
-  const auto [e_n, n] = GetParam();
-  const ImpactResult r = sphere_sphere(e_n, 0.5, n);
-  report("sphere-sphere", e_n, n, r);
-  check(r, e_n);
+  const ImpactCase ic = impact_case();
+  std::printf("sphere-sphere ");
+  check(ic, head_on(ic, false));
 }
 
 TEST_P(Impact, SphereWallHeadOn) {
-  const auto [e_n, n] = GetParam();
-  const ImpactResult r = sphere_wall(e_n, 0.5, n);
-  report("sphere-wall", e_n, n, r);
-  check(r, e_n);
+  const ImpactCase ic = impact_case();
+  std::printf("sphere-wall ");
+  check(ic, head_on(ic, true));
 }
 
 INSTANTIATE_TEST_SUITE_P(ClosedForms, Impact,
                          ::testing::Combine(::testing::Values(0.5, 0.85),
-                                            ::testing::Values(50, 100, 1000)));
+                                            ::testing::Values(50, 100, 1000),
+                                            ::testing::Bool()));
 
 // An elastic (e_n = e_t = 1: no dashpots) oblique impact of a spinning sphere on a
 // frictional plane (mu = 0.5): the only non-conservative element left is Coulomb
