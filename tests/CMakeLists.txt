@@ -16,6 +16,7 @@ tangle_test(contact_params_test kernels/contact_params_test.cpp)
 tangle_test(contact_law_test kernels/contact_law_test.cpp)
 tangle_test(rigid_body_test kernels/rigid_body_test.cpp)
 # --- model ---
+tangle_test(particle_type_test model/particle_type_test.cpp)
 # --- broadphase ---
 tangle_test(cell_grid_test broadphase/cell_grid_test.cpp)
 # --- contacts ---

@@ -89,7 +89,22 @@ void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
   for (const ParticleType& t : types)
     if (t.mass <= 0.0 || t.pieces.empty())
       throw SetupError(fmt::format("particle type '{}' has no mass or no pieces", t.name));
+  for (const ParticleType& t : types)
+    for (const Piece& p : t.pieces)
+      if (p.kind != PieceKind::Sphere)
+        throw SetupError(fmt::format(
+            "particle type '{}': pieces other than spheres need the GJK narrow phase, which "
+            "the step does not call yet", t.name));
   if (!(params.dt > 0.0)) throw SetupError(fmt::format("dt = {} s must be positive", params.dt));
+  auto check_material = [](const MaterialSpec& m, const char* which) {
+    const bool ok = m.from_procedure ? (m.delta_max > 0.0 && m.v_max > 0.0 && m.en > 0.0)
+                                     : (m.kn > 0.0 && m.en > 0.0);
+    if (!ok)
+      throw SetupError(fmt::format("{} material has no stiffness: give kn > 0 (or delta_max, "
+                                   "v_max > 0) and en > 0", which));
+  };
+  check_material(particle_particle, "particle-particle");
+  if (!walls.empty()) check_material(particle_wall, "particle-wall");
   resolve_coefficients();
 
   std::string which;

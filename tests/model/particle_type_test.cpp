@@ -1,0 +1,88 @@
+// Mass properties of particle types: closed forms for single pieces, exact
+// inclusion-exclusion for the cross (Section III B: 0.312 cm^3), and the grid
+// integration against them.
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "model/particle_type.hpp"
+
+namespace tangle {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+TEST(ParticleType, SphereClosedForm) {
+  const ParticleType t = make_sphere_type("s", 1e-3, 2500.0);
+  EXPECT_NEAR(t.mass, 2500.0 * 4.0 / 3.0 * kPi * 1e-9, 1e-20);
+  EXPECT_DOUBLE_EQ(t.inertia[0], 0.4 * t.mass * 1e-6);
+  EXPECT_TRUE(t.isotropic);
+  EXPECT_TRUE(t.single_sphere);
+  EXPECT_DOUBLE_EQ(t.bounding_radius, 1e-3);
+  EXPECT_EQ(t.rotation_arm, 0.0);
+}
+
+TEST(ParticleType, CrossOfThePaper) {
+  // Two 27 x 2 x 3 mm boxes glued at their centres, density 770 kg/m^3.
+  const ParticleType t = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  EXPECT_TRUE(t.exact_mass);
+  EXPECT_NEAR(t.volume, 0.312e-6, 1e-18);  // 2 x 27 x 2 x 3 - 2 x 2 x 3 mm^3
+  EXPECT_NEAR(t.mass, 770.0 * 0.312e-6, 1e-15);
+  // Inertia by hand: arm A (along x) + arm B (along y) - the shared 2 x 2 x 3 centre.
+  const double rho = 770.0;
+  auto box = [&](double a, double b, double c) {
+    const double m = rho * a * b * c;
+    return Vec3(m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12);
+  };
+  const Vec3 expected = box(0.027, 0.002, 0.003) + box(0.002, 0.027, 0.003) - box(0.002, 0.002, 0.003);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(t.inertia[i], expected[i], 1e-12 * expected[i]);
+  EXPECT_NEAR(t.inertia[0], t.inertia[1], 1e-15 * t.inertia[0]);  // square symmetry
+  EXPECT_FALSE(t.isotropic);
+  // Bounding radius: the far corner of an arm, |(13.5, 1, 1.5)| mm.
+  EXPECT_NEAR(t.bounding_radius, std::sqrt(13.5 * 13.5 + 1.0 + 2.25) * 1e-3, 1e-12);
+  EXPECT_NEAR(t.pieces[0].shape.crust, 1e-4, 1e-15);  // default: 5 % of the 2 mm arm width
+  EXPECT_EQ(t.pieces.size(), 2u);
+}
+
+TEST(ParticleType, OffCentreCompositeMovesToPrincipalFrame) {
+  // A sphere and a box side by side, the box turned: no closed form, the grid.
+  Piece s = sphere_piece(1e-3);
+  s.position = Vec3(2e-3, 0, 0);
+  Piece b = box_piece(Vec3(1e-3, 0.5e-3, 0.25e-3), 1e-5);
+  b.rotation = Eigen::AngleAxisd(0.3, Vec3(1, 1, 0).normalized()).toRotationMatrix();
+  const ParticleType t = make_composite_type("pair", {s, b}, 1000.0);
+  EXPECT_FALSE(t.exact_mass);
+  const double v_expected = 4.0 / 3.0 * kPi * 1e-9 + 8.0 * 1e-3 * 0.5e-3 * 0.25e-3;
+  EXPECT_NEAR(t.volume, v_expected, 1e-3 * v_expected);  // only the small overlap is on the grid
+  // The pieces' centroid is now the origin: the mass-weighted piece positions cancel.
+  const double ms = 4.0 / 3.0 * kPi * 1e-9, mb = 8.0 * 1e-3 * 0.5e-3 * 0.25e-3;
+  const Vec3 c = ms * t.pieces[0].position + mb * t.pieces[1].position;
+  EXPECT_LT(c.norm() / (ms + mb), 5e-6);
+  EXPECT_LE(t.inertia[0], t.inertia[1]);
+  EXPECT_LE(t.inertia[1], t.inertia[2]);
+}
+
+TEST(ParticleType, GridAgreesWithInclusionExclusionOnTheCross) {
+  // The same cross, with one arm turned by a hair so the exact path is not taken.
+  const ParticleType exact = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  std::vector<Piece> pieces = exact.pieces;
+  pieces[1].rotation = pieces[1].rotation * Eigen::AngleAxisd(1e-9, Vec3::UnitZ()).toRotationMatrix();
+  const ParticleType grid = make_composite_type("cross_grid", pieces, 770.0);
+  EXPECT_FALSE(grid.exact_mass);
+  EXPECT_NEAR(grid.volume, exact.volume, 1e-3 * exact.volume);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(grid.inertia[i], exact.inertia[i], 1e-3 * exact.inertia[i]);
+}
+
+TEST(ParticleType, CylinderClosedForm) {
+  const ParticleType t = make_composite_type("coin", {cylinder_piece(0.0135, 0.0015, 1e-4)}, 770.0);
+  const double v = kPi * 0.0135 * 0.0135 * 0.003;
+  EXPECT_NEAR(t.volume, v, 1e-12 * v);
+  const double m = 770.0 * v;
+  const Vec3 i(m * (3 * 0.0135 * 0.0135 + 0.003 * 0.003) / 12, m * (3 * 0.0135 * 0.0135 + 0.003 * 0.003) / 12,
+               m * 0.0135 * 0.0135 / 2);
+  EXPECT_NEAR(t.inertia.maxCoeff(), i.z(), 1e-12 * i.z());
+  EXPECT_NEAR(t.inertia.minCoeff(), i.x(), 1e-12 * i.x());
+}
+
+}  // namespace
+}  // namespace tangle
