@@ -20,6 +20,7 @@ tangle_test(particle_type_test model/particle_type_test.cpp)
 # --- broadphase ---
 tangle_test(cell_grid_test broadphase/cell_grid_test.cpp)
 # --- contacts ---
+tangle_test(cross_contact_test contacts/cross_contact_test.cpp)
 # --- solver ---
 tangle_test(impact_test solver/impact_test.cpp)
 tangle_test(rolling_test solver/rolling_test.cpp)

@@ -50,15 +50,31 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
 
   // Piece pairs of every candidate particle pair, oriented by id.
   pairs.clear();
+  group_start.clear();
   for (const IndexPair& cp : candidates) {
     std::uint32_t a = cp.first, b = cp.second;
     if (s.id[a] > s.id[b]) std::swap(a, b);
     const ParticleType& ta = types[s.type[a]];
     const ParticleType& tb = types[s.type[b]];
+    group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
     for (std::uint16_t pa = 0; pa < ta.pieces.size(); ++pa)
-      for (std::uint16_t pb = 0; pb < tb.pieces.size(); ++pb) pairs.push_back({a, b, pa, pb});
+      for (std::uint16_t pb = 0; pb < tb.pieces.size(); ++pb) {
+        // Piece-level cull: pieces farther apart than their reach plus the skin
+        // cannot touch before the next rebuild (the skin bounds the motion of every
+        // point of either particle, rotation included).
+        if (ta.pieces.size() > 1 || tb.pieces.size() > 1) {
+          const Vec3 ca = s.x[a] + s.q[a] * ta.pieces[pa].position;
+          const Vec3 cb = s.x[b] + s.q[b] * tb.pieces[pb].position;
+          const double reach = ta.pieces[pa].radius + tb.pieces[pb].radius + skin;
+          if ((ca - cb).squaredNorm() >= reach * reach) continue;
+        }
+        pairs.push_back({a, b, pa, pb});
+      }
+    if (group_start.back() == pairs.size()) group_start.pop_back();
   }
+  group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
   pairs.shrink_to_fit();
+  pair_axis.assign(pairs.size(), -1);
   pair_hist.assign(pairs.size(), ContactHistory{});
   pair_active.assign(pairs.size(), 0);
   pair_out.resize(pairs.size());
@@ -79,7 +95,13 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
       if (!wall_list[w].active) continue;
       const WallProximity pr = wall_proximity(wall_list[w], s.x[i]);
       if (pr.distance >= t.bounding_radius + skin) continue;
-      for (std::uint16_t p = 0; p < t.pieces.size(); ++p) walls.push_back({i, p, w});
+      for (std::uint16_t p = 0; p < t.pieces.size(); ++p) {
+        if (t.pieces.size() > 1) {
+          const Vec3 c = s.x[i] + s.q[i] * t.pieces[p].position;
+          if (wall_proximity(wall_list[w], c).distance >= t.pieces[p].radius + skin) continue;
+        }
+        walls.push_back({i, p, w});
+      }
     }
     wall_start[i + 1] = static_cast<std::uint32_t>(walls.size());
   }

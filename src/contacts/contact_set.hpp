@@ -59,6 +59,10 @@ class ContactSet {
   std::vector<ContactHistory> pair_hist;
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   std::vector<ContactOutput> pair_out;
+  // The piece pairs of one particle pair are contiguous: group g is
+  // [group_start[g], group_start[g+1]). Duplicate contacts are merged within a group.
+  std::vector<std::uint32_t> group_start;
+  std::vector<std::int8_t> pair_axis;     // cached separating axis of a box pair, -1: none
 
   std::vector<WallContact> walls;          // grouped by particle, CSR by wall_start
   std::vector<std::uint32_t> wall_start;   // size N + 1

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "contacts/narrow_phase.hpp"
 #include "kernels/rigid_body.hpp"
 #include "solver/parallel.hpp"
 
@@ -90,11 +91,14 @@ void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
     if (t.mass <= 0.0 || t.pieces.empty())
       throw SetupError(fmt::format("particle type '{}' has no mass or no pieces", t.name));
   for (const ParticleType& t : types)
-    for (const Piece& p : t.pieces)
-      if (p.kind != PieceKind::Sphere)
-        throw SetupError(fmt::format(
-            "particle type '{}': pieces other than spheres need the GJK narrow phase, which "
-            "the step does not call yet", t.name));
+    if (t.pieces.size() > kMaxPieces)
+      throw SetupError(fmt::format("particle type '{}' has {} pieces; at most {} are supported",
+                                   t.name, t.pieces.size(), kMaxPieces));
+  plates_.clear();
+  for (const Wall& w : walls) {
+    // The gate as GJK sees it: a box core of zero thickness and no crust.
+    plates_.push_back(make_box(Vec3(0.0, w.half_u, w.half_v), 0.0));
+  }
   if (!(params.dt > 0.0)) throw SetupError(fmt::format("dt = {} s must be positive", params.dt));
   auto check_material = [](const MaterialSpec& m, const char* which) {
     const bool ok = m.from_procedure ? (m.delta_max > 0.0 && m.v_max > 0.0 && m.en > 0.0)
@@ -231,10 +235,13 @@ void System::compute_forces_impl() {
     return t.pieces[p].radius;
   };
 
+  NarrowStats stats_total;
 #pragma omp parallel if (n >= kMinParallel)
   {
+    NarrowStats st;
+    if constexpr (!SpheresOnly) generic_contacts<Memory, Rolling>(st);
 #pragma omp for schedule(static) nowait
-    for (std::size_t k = 0; k < np; ++k) {
+    for (std::size_t k = 0; k < (SpheresOnly ? np : 0); ++k) {
       const PairContact& pc = cs.pairs[k];
       const std::uint32_t a = pc.a, b = pc.b;
       const ParticleType& ta = types[type[a]];
@@ -275,7 +282,7 @@ void System::compute_forces_impl() {
     }
 
 #pragma omp for schedule(static)
-    for (std::size_t k = 0; k < nwc; ++k) {
+    for (std::size_t k = 0; k < (SpheresOnly ? nwc : 0); ++k) {
       const WallContact& wc = cs.walls[k];
       const Wall& wall = walls[wc.wall];
       const std::uint32_t i = wc.i;
@@ -329,6 +336,173 @@ void System::compute_forces_impl() {
       }
       store.f[i] = fsum + types[type[i]].mass * params.gravity;
       store.t[i] = tsum;
+    }
+#pragma omp critical(tangle_narrow_stats)
+    stats_total += st;
+  }
+  narrow_stats += stats_total;
+}
+
+// Contacts of particles glued from pieces: per particle pair (group), every piece
+// pair through the narrow-phase hierarchy, then the merge of duplicates, then the law.
+// Runs inside the parallel region of compute_forces_impl.
+template <bool Memory, bool Rolling>
+void System::generic_contacts(NarrowStats& st) {
+  const double dt = params.dt;
+  const std::size_t nt = types.size(), nw = walls.size();
+  const Vec3* x = store.x.data();
+  const Vec3* v = store.v.data();
+  const Vec3* w = store.w.data();
+  const std::uint16_t* type = store.type.data();
+  ContactSet& cs = contacts;
+  const std::size_t ng = cs.group_start.empty() ? 0 : cs.group_start.size() - 1;
+
+  // Two contacts of one particle pair are one physical contact when one body's side
+  // is the same piece, the normals agree within 0.01 rad and both contact points lie
+  // in the region the other body's two pieces share (the 2 x 2 x 3 mm centre of a
+  // cross), within one crust: that neighbour must not be pushed twice.
+  constexpr double kMergeCos = 0.99995;  // cos(0.01 rad)
+  auto shared = [&](std::uint32_t body, const ParticleType& t, std::uint16_t p1, std::uint16_t p2,
+                    const Vec3& c1, const Vec3& c2) {
+    const Mat3 rt = store.q[body].toRotationMatrix().transpose();
+    const Vec3 l1 = rt * (c1 - x[body]), l2 = rt * (c2 - x[body]);
+    const double tol = std::max(t.pieces[p1].shape.crust, t.pieces[p2].shape.crust);
+    return piece_contains(t.pieces[p1], l1, tol) && piece_contains(t.pieces[p2], l1, tol) &&
+           piece_contains(t.pieces[p1], l2, tol) && piece_contains(t.pieces[p2], l2, tol);
+  };
+
+  // Against a wall a polytope piece touches with a whole feature (a face resting on
+  // the floor): the contacts are one only if both touching features lie in the
+  // shared region, not merely their centroids (two arms flat on the floor are two
+  // contacts, whose centroids both happen to be the centre of the cross).
+  auto wall_feature_shared = [&](std::uint32_t i, const ParticleType& t, const Mat3& r,
+                                 std::uint16_t p1, std::uint16_t p2, const CrustContact& c1,
+                                 const CrustContact& c2) {
+    const Mat3 rt = r.transpose();
+    const double tol = std::max(t.pieces[p1].shape.crust, t.pieces[p2].shape.crust);
+    bool all = true;
+    auto check = [&](const Vec3& y) {
+      const Vec3 l = rt * (y - x[i]);
+      all = all && piece_contains(t.pieces[p1], l, tol) && piece_contains(t.pieces[p2], l, tol);
+    };
+    for (std::uint16_t p : {p1, p2}) {
+      const Piece& pc = t.pieces[p];
+      const CrustContact& c = p == p1 ? c1 : c2;
+      if (!for_each_deepest_vertex(pc, piece_pose(x[i], r, pc), c.normal, check)) check(c.point);
+    }
+    return all;
+  };
+
+  auto apply = [&](ContactHistory& h, std::uint8_t& active, ContactOutput& out,
+                   const CrustContact& c, const ContactCoeffs& coef, double r_eff,
+                   std::uint32_t a, const Vec3& vb, const Vec3& wb, const Vec3& xb, bool wall) {
+    const Vec3 la = c.point - x[a], lb = c.point - xb;
+    const Vec3 v_rel = (v[a] + w[a].cross(la)) - (vb + wb.cross(lb));
+    if (!active) {
+      h = ContactHistory{Vec3::Zero(), c.normal, Vec3::Zero()};
+      active = 1;
+    }
+    const ContactForceOut fo =
+        contact_force<Memory, Rolling>(coef, c.normal, c.delta, v_rel, w[a] - wb, r_eff, dt, h);
+    out.f = fo.force;
+    out.ta = la.cross(fo.force) + fo.torque;
+    out.tb = wall ? Vec3::Zero() : Vec3(-(lb.cross(fo.force)) - fo.torque);
+  };
+
+#pragma omp for schedule(dynamic, 64) nowait
+  for (std::size_t g = 0; g < ng; ++g) {
+    const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
+    const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
+    const ParticleType& ta = types[type[a]];
+    const ParticleType& tb = types[type[b]];
+    const Mat3 ra = store.q[a].toRotationMatrix(), rb = store.q[b].toRotationMatrix();
+    CrustContact cc[kMaxPieces * kMaxPieces];
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      const PairContact& pc = cs.pairs[k];
+      const Piece& pa = ta.pieces[pc.pa];
+      const Piece& pb = tb.pieces[pc.pb];
+      const Vec3 hint = cs.pair_active[k] ? cs.pair_hist[k].n_prev : Vec3::Zero();
+      cc[k - k0] = piece_contact(pa, piece_pose(x[a], ra, pa), pb, piece_pose(x[b], rb, pb),
+                                 cs.pair_axis[k], hint, st);
+    }
+    for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
+      CrustContact& c2 = cc[k2 - k0];
+      if (c2.status != ContactStatus::Contact) continue;
+      for (std::uint32_t k = k0; k < k2; ++k) {
+        CrustContact& c1 = cc[k - k0];
+        if (c1.status != ContactStatus::Contact || c1.normal.dot(c2.normal) < kMergeCos) continue;
+        const PairContact &p1 = cs.pairs[k], &p2 = cs.pairs[k2];
+        const bool dup = (p1.pa == p2.pa && shared(b, tb, p1.pb, p2.pb, c1.point, c2.point)) ||
+                         (p1.pb == p2.pb && shared(a, ta, p1.pa, p2.pa, c1.point, c2.point));
+        if (!dup) continue;
+        // Keep the one that carries history (the contact that existed first).
+        if (cs.pair_active[k2] && !cs.pair_active[k]) std::swap(c1, c2), std::swap(cs.pair_active[k], cs.pair_active[k2]), std::swap(cs.pair_hist[k], cs.pair_hist[k2]);
+        c2.status = ContactStatus::Separated;
+        break;
+      }
+    }
+    const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      ContactOutput& out = cs.pair_out[k];
+      const CrustContact& c = cc[k - k0];
+      if (c.status != ContactStatus::Contact) {
+        cs.pair_active[k] = 0;
+        out.f.setZero();
+        out.ta.setZero();
+        out.tb.setZero();
+        continue;
+      }
+      apply(cs.pair_hist[k], cs.pair_active[k], out, c, pp_coeffs_[ci], pp_reff_[ci], a, v[b],
+            w[b], x[b], false);
+    }
+  }
+
+  const std::size_t n = store.size();
+#pragma omp for schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t k0 = cs.wall_start[i], k1 = cs.wall_start[i + 1];
+    if (k0 == k1) continue;
+    const ParticleType& t = types[type[i]];
+    const Mat3 r = store.q[i].toRotationMatrix();
+    CrustContact cc[kMaxPieces * 8];
+    const std::uint32_t kmax = std::min<std::uint32_t>(k1, k0 + kMaxPieces * 8);
+    for (std::uint32_t k = k0; k < kmax; ++k) {
+      const WallContact& wc = cs.walls[k];
+      const Wall& wall = walls[wc.wall];
+      cc[k - k0] = CrustContact{};
+      if (!wall.active) continue;
+      const Piece& p = t.pieces[wc.piece];
+      const Pose plate{wall.point, (Mat3() << wall.normal, wall.u, wall.v).finished()};
+      cc[k - k0] = wall_contact(p, piece_pose(x[i], r, p), wall, plates_[wc.wall], plate, st);
+    }
+    for (std::uint32_t k2 = k0 + 1; k2 < kmax; ++k2) {
+      CrustContact& c2 = cc[k2 - k0];
+      if (c2.status != ContactStatus::Contact) continue;
+      for (std::uint32_t k = k0; k < k2; ++k) {
+        CrustContact& c1 = cc[k - k0];
+        if (c1.status != ContactStatus::Contact || cs.walls[k].wall != cs.walls[k2].wall ||
+            c1.normal.dot(c2.normal) < kMergeCos ||
+            !wall_feature_shared(i, t, r, cs.walls[k].piece, cs.walls[k2].piece, c1, c2))
+          continue;
+        if (cs.wall_active[k2] && !cs.wall_active[k]) std::swap(c1, c2), std::swap(cs.wall_active[k], cs.wall_active[k2]), std::swap(cs.wall_hist[k], cs.wall_hist[k2]);
+        c2.status = ContactStatus::Separated;
+        break;
+      }
+    }
+    for (std::uint32_t k = k0; k < kmax; ++k) {
+      const WallContact& wc = cs.walls[k];
+      ContactOutput& out = cs.wall_out[k];
+      const CrustContact& c = cc[k - k0];
+      if (c.status != ContactStatus::Contact) {
+        cs.wall_active[k] = 0;
+        out.f.setZero();
+        out.ta.setZero();
+        continue;
+      }
+      const double r_eff = t.pieces[wc.piece].radius;
+      apply(cs.wall_hist[k], cs.wall_active[k], out, c,
+            pw_coeffs_[static_cast<std::size_t>(type[i]) * nw + wc.wall], r_eff, i,
+            walls[wc.wall].velocity, Vec3::Zero(), c.point, true);
     }
   }
 }

@@ -11,6 +11,7 @@
 
 #include "broadphase/cell_grid.hpp"
 #include "contacts/contact_set.hpp"
+#include "contacts/narrow_phase.hpp"
 #include "model/material.hpp"
 #include "model/particle_store.hpp"
 #include "model/particle_type.hpp"
@@ -51,6 +52,8 @@ class System {
   double time = 0.0;
   std::uint64_t step_count = 0;
   std::uint64_t rebuild_count = 0;
+  NarrowStats narrow_stats;  // how each narrow-phase level resolved, since the start
+  static constexpr std::size_t kMaxPieces = 8;
 
   // Resolves the coefficients of every material pair, checks the time step against
   // T_c / 10, builds the neighbour lists and evaluates the initial forces. Call after
@@ -83,6 +86,9 @@ class System {
   void rebuild();
   template <bool Memory, bool Rolling, bool SpheresOnly>
   void compute_forces_impl();
+  template <bool Memory, bool Rolling>
+  void generic_contacts(NarrowStats& st);
+  std::vector<ConvexPiece> plates_;       // walls as GJK shapes (rectangles)
 
   std::vector<ContactCoeffs> pp_coeffs_;  // [type_a * ntypes + type_b]
   std::vector<ContactCoeffs> pw_coeffs_;  // [type * nwalls + wall]

@@ -1,0 +1,178 @@
+// Narrow phase for one piece pair or one piece-wall pair (DESIGN.md decision 4):
+// the contact geometry (overlap, normal from b to a, contact point) by the cheapest
+// exact path:
+//   sphere-sphere, sphere-plane  closed forms;
+//   box-box                      cached separating axis (one axis, ~5-9 ns), then the
+//                                15-axis test on the sharp boxes (an exact reject:
+//                                the rounded box lies inside the sharp one);
+//   any pair                     GJK distance between the cores, warm-started from
+//                                last step's normal; intersecting cores fall back to
+//                                libccd's EPA (counted).
+// Reads poses and pieces; writes the per-contact axis cache and the fallback count.
+#pragma once
+#include <cstdint>
+
+#include "kernels/box_sat.hpp"
+#include "kernels/ccd_fallback.hpp"
+#include "kernels/gjk.hpp"
+#include "model/particle_type.hpp"
+#include "model/wall.hpp"
+
+namespace tangle {
+
+struct NarrowStats {
+  std::uint64_t sat_cached = 0;  // rejected by the cached axis
+  std::uint64_t sat_full = 0;    // rejected by the full separating-axis test
+  std::uint64_t gjk = 0;         // resolved by GJK (contact or not)
+  std::uint64_t fallback = 0;    // cores intersected: libccd EPA
+  NarrowStats& operator+=(const NarrowStats& o) {
+    sat_cached += o.sat_cached;
+    sat_full += o.sat_full;
+    gjk += o.gjk;
+    fallback += o.fallback;
+    return *this;
+  }
+};
+
+inline Pose piece_pose(const Vec3& x, const Mat3& r, const Piece& p) {
+  return Pose{x + r * p.position, r * p.rotation};
+}
+
+// Piece pair. `axis` is the cached separating axis of a box pair (-1: none);
+// `hint` last step's normal (zero: cold start).
+inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
+                                  std::int8_t& axis, const Vec3& hint, NarrowStats& st) {
+  if (pa.kind == PieceKind::Sphere && pb.kind == PieceKind::Sphere) {
+    CrustContact c;
+    const Vec3 d = xa.position - xb.position;
+    const double rs = pa.radius + pb.radius, d2 = d.squaredNorm();
+    if (d2 >= rs * rs || d2 == 0.0) return c;
+    const double dist = std::sqrt(d2);
+    c.status = ContactStatus::Contact;
+    c.normal = d / dist;
+    c.delta = rs - dist;
+    c.point = xa.position - (pa.radius - 0.5 * c.delta) * c.normal;
+    return c;
+  }
+  if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius))
+    return CrustContact{};
+  if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
+    if (axis >= 0 && box_separated_on_axis(pa.half_extents, xa, pb.half_extents, xb, axis, 0.0)) {
+      ++st.sat_cached;
+      return CrustContact{};
+    }
+    const BoxSatResult s = box_sat(pa.half_extents, xa, pb.half_extents, xb, 0.0);
+    if (s.separated) {
+      axis = static_cast<std::int8_t>(s.axis);
+      ++st.sat_full;
+      return CrustContact{};
+    }
+    axis = -1;
+  }
+  ++st.gjk;
+  const GjkResult g = hint.squaredNorm() > 0.5
+                          ? gjk_distance_from_normal(pa.shape, xa, pb.shape, xb, hint)
+                          : gjk_distance(pa.shape, xa, pb.shape, xb);
+  CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
+  if (c.status == ContactStatus::CoresIntersect) {
+    ++st.fallback;
+    c = ccd_crust_contact(pa.shape, xa, pb.shape, xb);
+  }
+  return c;
+}
+
+// Calls f(world point) for each vertex of a polytope core within a hair (1e-9 of the
+// piece size) of the deepest along -n: the touching feature (a face, an edge or a
+// vertex). Returns false (and calls nothing) for a curved core.
+template <class F>
+inline bool for_each_deepest_vertex(const Piece& p, const Pose& x, const Vec3& n, F&& f) {
+  if (p.kind != PieceKind::Box && p.kind != PieceKind::Polyhedron) return false;
+  Vec3 v[kMaxPolyhedronVertices];
+  int count = 0;
+  if (p.kind == PieceKind::Box) {
+    const Vec3 h = p.shape.core_half_extents;
+    for (int i = 0; i < 8; ++i)
+      v[count++] = Vec3(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
+  } else {
+    for (int i = 0; i < p.shape.polyhedron.count; ++i) v[count++] = p.shape.polyhedron.vertices[i];
+  }
+  const Vec3 nl = x.rotation.transpose() * n;
+  double lo = 1e300;
+  for (int i = 0; i < count; ++i) lo = std::min(lo, v[i].dot(nl));
+  const double tol = 1e-9 * p.radius;
+  for (int i = 0; i < count; ++i)
+    if (v[i].dot(nl) <= lo + tol) f(Vec3(x.position + x.rotation * v[i]));
+  return true;
+}
+
+// Deepest point of a core below a plane: for a polytope the centroid of the touching
+// feature, so that a face resting on the plane is pushed at its centre and an edge at
+// its midpoint, not at a tie-broken corner.
+inline Vec3 deepest_core_point(const Piece& p, const Pose& x, const Vec3& n) {
+  Vec3 sum = Vec3::Zero();
+  int k = 0;
+  if (for_each_deepest_vertex(p, x, n, [&](const Vec3& y) {
+        sum += y;
+        ++k;
+      }))
+    return sum / k;
+  return support_core(p.shape, x, -n);
+}
+
+// Piece against a wall. A plane is a half-space: the deepest core point gives the
+// overlap exactly. A rectangle (the gate) is a box core of zero thickness, for GJK.
+inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, const ConvexPiece& plate,
+                                 const Pose& plate_pose, NarrowStats& st) {
+  CrustContact c;
+  if (p.kind == PieceKind::Sphere) {
+    const WallProximity pr = wall_proximity(w, x.position);
+    const double delta = p.radius - pr.distance;
+    if (delta <= 0.0) return c;
+    c.status = ContactStatus::Contact;
+    c.normal = pr.normal;
+    c.delta = delta;
+    c.point = x.position - (p.radius - 0.5 * delta) * pr.normal;
+    return c;
+  }
+  if (w.kind == WallKind::Plane) {
+    const Vec3 s = deepest_core_point(p, x, w.normal);
+    const double d = (s - w.point).dot(w.normal);  // signed distance of the core to the plane
+    const double delta = p.shape.crust - d;
+    if (delta <= 0.0) return c;
+    c.status = ContactStatus::Contact;
+    c.normal = w.normal;
+    c.delta = delta;
+    c.point = s - 0.5 * (p.shape.crust + d) * w.normal;
+    return c;
+  }
+  if (wall_proximity(w, x.position).distance >= p.radius) return c;
+  ++st.gjk;
+  const GjkResult g = gjk_distance(p.shape, x, plate, plate_pose);
+  c = crust_contact(g, p.shape.crust, 0.0);
+  if (c.status == ContactStatus::CoresIntersect) {
+    ++st.fallback;
+    c = ccd_crust_contact(p.shape, x, plate, plate_pose);
+  }
+  return c;
+}
+
+// True when the body-frame point lies inside piece p (sharp shape, grown by tol).
+inline bool piece_contains(const Piece& p, const Vec3& x_body, double tol) {
+  const Vec3 l = p.rotation.transpose() * (x_body - p.position);
+  switch (p.kind) {
+    case PieceKind::Sphere: return l.norm() <= p.radius + tol;
+    case PieceKind::Box: return (l.cwiseAbs() - p.half_extents).maxCoeff() <= tol;
+    case PieceKind::Cylinder: {
+      const double r = p.shape.core_radius + p.shape.crust;
+      return std::abs(l.z()) <= p.half_height + tol && std::hypot(l.x(), l.y()) <= r + tol;
+    }
+    case PieceKind::Polyhedron: {
+      Pose pt;
+      pt.position = l;
+      return gjk_distance(p.shape, Pose{}, make_sphere(1e-300), pt).distance <= p.shape.crust + tol;
+    }
+  }
+  return false;
+}
+
+}  // namespace tangle

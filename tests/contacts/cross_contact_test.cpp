@@ -1,0 +1,122 @@
+// Glued crosses (Section III B): resting flat, and the shared centre of the two boxes
+// pushing a neighbour once, not twice.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include "solver/scenes.hpp"
+
+namespace tangle {
+namespace {
+
+// Table I of the paper.
+MaterialSpec table1(double mu) {
+  MaterialSpec m;
+  m.kn = 4.5e5;
+  m.en = 0.85;
+  m.kt = 300.0;
+  m.gamma_t = 1e3;
+  m.mu = mu;
+  return m;
+}
+
+void floor_only(System& sys) {
+  Wall f;
+  f.name = "floor";
+  f.point = Vec3::Zero();
+  f.normal = Vec3::UnitZ();
+  sys.walls.push_back(f);
+}
+
+TEST(Cross, DroppedFlatComesToRestFlat) {
+  omp_set_num_threads(1);
+  System sys;
+  sys.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
+  sys.particle_particle = table1(0.46);
+  sys.particle_wall = table1(0.62);
+  sys.params.dt = 2.5e-6;  // Table I
+  floor_only(sys);
+  const Quat q(Eigen::AngleAxisd(0.3, Vec3::UnitZ()));  // any heading, lying flat
+  sys.store.add(0, Vec3(0.01, 0.02, 0.0015 + 2e-3), q);
+  sys.prepare();
+  while (sys.time < 0.6) sys.step();
+  const Diagnostics d = sys.diagnostics();
+  EXPECT_LT(d.mean_speed, 1e-8);
+  EXPECT_LT(d.mean_omega, 1e-6);
+  // Flat: the body z axis stays vertical, and it sits on its 3 mm thickness.
+  const Vec3 up = sys.store.q[0] * Vec3::UnitZ();
+  EXPECT_GT(std::abs(up.z()), 1.0 - 1e-9);
+  const double sink = 0.0015 - sys.store.x[0].z();
+  // Static overlap of the two arm contacts under the weight: m g / (2 k_n) = 2.6e-9 m.
+  const double expected = 770.0 * 0.312e-6 * 9.81 / (2.0 * 4.5e5);
+  EXPECT_NEAR(sink, expected, 0.05 * expected);
+  EXPECT_EQ(d.wall_contacts, 2u);
+  EXPECT_EQ(sys.narrow_stats.fallback, 0u);
+}
+
+// The normal force on `probe` (type 1) placed above the centre of a flat cross (type 0)
+// with the overlap delta, from one force evaluation without gravity.
+double force_on_probe(const ParticleType& probe, double probe_half_height, double delta,
+                      const ParticleType& base, std::size_t* contacts) {
+  System sys;
+  sys.types.push_back(base);
+  sys.types.push_back(probe);
+  sys.particle_particle = table1(0.46);
+  sys.particle_wall = table1(0.62);
+  sys.params.dt = 2.5e-6;
+  sys.params.gravity = Vec3::Zero();
+  sys.params.allow_large_dt = true;  // one force evaluation: the time step plays no part
+  sys.store.add(0, Vec3::Zero(), Quat::Identity());
+  sys.store.add(1, Vec3(0.0, 0.0, 0.0015 + probe_half_height - delta), Quat::Identity());
+  sys.prepare();
+  if (contacts) *contacts = sys.contacts.active_pair_count();
+  return sys.store.f[sys.store.index_of_id[1]].z();
+}
+
+TEST(Cross, SharedCentrePushesOnce) {
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  // The same single box (one arm alone) as the reference.
+  const ParticleType arm = make_composite_type("arm", {cross.pieces[0]}, 770.0);
+  const double delta = 2e-6;
+  std::size_t n_cross = 0, n_arm = 0;
+
+  const ParticleType sphere = make_sphere_type("sphere", 0.5e-3, 2500.0);
+  const double f_cross = force_on_probe(sphere, 0.5e-3, delta, cross, &n_cross);
+  const double f_arm = force_on_probe(sphere, 0.5e-3, delta, arm, &n_arm);
+  EXPECT_EQ(n_cross, 1u) << "the two arm contacts at the centre are one contact";
+  EXPECT_NEAR(f_cross, f_arm, 1e-9 * f_arm);
+  EXPECT_NEAR(f_arm, 4.5e5 * delta, 1e-6 * 4.5e5 * delta);  // k_n delta, nothing moves
+
+  // A small box (1.6 x 1.6 x 1 mm) resting face down on the 2 x 2 mm centre square.
+  Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
+  const ParticleType box = make_composite_type("box", {small}, 2500.0);
+  const double fb_cross = force_on_probe(box, 0.5e-3, delta, cross, &n_cross);
+  const double fb_arm = force_on_probe(box, 0.5e-3, delta, arm, &n_arm);
+  EXPECT_EQ(n_cross, 1u);
+  EXPECT_NEAR(fb_cross, fb_arm, 1e-9 * fb_arm);
+  EXPECT_NEAR(fb_arm, 4.5e5 * delta, 1e-6 * 4.5e5 * delta);
+}
+
+TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {
+  // A bar laid across the two arms of a flat cross, away from the centre, touches
+  // twice: the merge must not eat genuine contacts.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  Piece bar = box_piece(Vec3(0.012, 0.001, 0.0005), 0.05e-3);
+  ParticleType probe = make_composite_type("bar", {bar}, 2500.0);
+  System sys;
+  sys.types = {cross, probe};
+  sys.particle_particle = table1(0.46);
+  sys.particle_wall = table1(0.62);
+  sys.params.dt = 2.5e-6;
+  sys.params.gravity = Vec3::Zero();
+  sys.params.allow_large_dt = true;
+  sys.store.add(0, Vec3::Zero(), Quat::Identity());
+  // Bar centre over the diagonal at (6, 6) mm, turned -45 degrees: it crosses arm x at
+  // (12, 0) and arm y at (0, 12).
+  sys.store.add(1, Vec3(0.006, 0.006, 0.0015 + 0.0005 - 1e-6),
+                Quat(Eigen::AngleAxisd(-0.25 * 3.141592653589793, Vec3::UnitZ())));
+  sys.prepare();
+  EXPECT_EQ(sys.contacts.active_pair_count(), 2u);
+}
+
+}  // namespace
+}  // namespace tangle
