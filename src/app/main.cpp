@@ -29,6 +29,29 @@ int cmd_run(const std::string& path, bool quiet, int threads, const std::string&
   return 0;
 }
 
+int cmd_info_type(const std::string& path, const std::string& name) {
+  const tangle::CaseConfig c = tangle::load_case(path);
+  for (const tangle::TypeSpec& spec : c.types) {
+    if (spec.name != name) continue;
+    const tangle::ParticleType t = tangle::make_type(spec);
+    std::cout << fmt::format(
+        "type {} ({}), {} piece(s)\n"
+        "  volume          {:.6g} m^3\n  mass            {:.6g} kg\n"
+        "  inertia         {:.6g} {:.6g} {:.6g} kg m^2 (principal){}\n"
+        "  bounding radius {:.6g} m\n  mass properties {}\n",
+        t.name, spec.shape, t.pieces.size(), t.volume, t.mass, t.inertia[0], t.inertia[1],
+        t.inertia[2], t.isotropic ? ", isotropic" : "", t.bounding_radius,
+        t.exact_mass ? "exact" : "numerical (overlap grid)");
+    for (std::size_t i = 0; i < t.pieces.size(); ++i) {
+      const tangle::Piece& p = t.pieces[i];
+      std::cout << fmt::format("  piece {}: centre ({:.4g}, {:.4g}, {:.4g}) m, crust {:.4g} m\n", i,
+                               p.position.x(), p.position.y(), p.position.z(), p.shape.crust);
+    }
+    return 0;
+  }
+  throw tangle::CaseError(fmt::format("{}: no [[particles]] type named \"{}\"", path, name));
+}
+
 struct ParamsArgs {
   std::optional<double> density, radius, mass;
   double en = 0, et = 0, delta_max = 0, vmax = 0, mu_r = 0, factor = 3.5;
@@ -126,10 +149,16 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 1e6));
   params->add_flag("--json", pa.json, "Print one JSON object");
 
+  auto* info = app.add_subcommand("info", "Describe a particle type of a case: mass, inertia, bounding radius");
+  std::string info_case, info_type;
+  info->add_option("case", info_case, "Case file")->required()->check(CLI::ExistingFile);
+  info->add_option("--type", info_type, "Particle type name")->required();
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) return cmd_run(case_path, quiet, threads, out_dir, sets);
     if (*params) return cmd_params(pa);
+    if (*info) return cmd_info_type(info_case, info_type);
   } catch (const CLI::Error& e) {
     return app.exit(e);
   } catch (const std::exception& e) {

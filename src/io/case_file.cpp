@@ -159,6 +159,20 @@ MaterialSpec parse_material(Section& s) {
 
 }  // namespace
 
+ParticleType make_type(const TypeSpec& t) {
+  if (t.shape == "sphere") return make_sphere_type(t.name, t.radius, t.density);
+  if (t.shape == "cross")
+    return make_cross_type(t.name, t.arm_length, t.arm_width, t.thickness, t.density, t.crust);
+  if (t.shape == "box") {
+    const double c = t.crust >= 0.0 ? t.crust : default_crust(t.size.minCoeff());
+    return make_composite_type(t.name, {box_piece(0.5 * t.size, c)}, t.density);
+  }
+  const double r = t.shape == "coin" ? 0.5 * t.diameter : t.radius;
+  const double h = t.shape == "coin" ? t.thickness : t.height;
+  const double c = t.crust >= 0.0 ? t.crust : default_crust(std::min(2.0 * r, h));
+  return make_composite_type(t.name, {cylinder_piece(r, 0.5 * h, c)}, t.density);
+}
+
 MaterialSpec parse_material_string(const std::string& text, const std::string& where) {
   toml::table t;
   try {
@@ -246,9 +260,35 @@ CaseConfig load_case(const std::string& path, const std::vector<std::string>& ov
       Section s = top.sub(t, fmt::format("particles[{}]", i));
       TypeSpec ts;
       ts.name = s.string("name", std::nullopt);
-      ts.shape = s.string("shape", std::nullopt, {"sphere"});
-      ts.radius = s.positive("radius", std::nullopt);
+      ts.shape = s.string("shape", std::nullopt, {"sphere", "cross", "box", "cylinder", "coin"});
       ts.density = s.positive("density", std::nullopt);
+      if (ts.shape == "sphere") {
+        ts.radius = s.positive("radius", std::nullopt);
+      } else if (ts.shape == "cross") {
+        ts.arm_length = s.positive("arm_length", ts.arm_length);
+        ts.arm_width = s.positive("arm_width", ts.arm_width);
+        ts.thickness = s.positive("thickness", ts.thickness);
+        if (ts.arm_width > ts.arm_length)
+          s.fail(s.node("arm_width"), "arm_width", "must not exceed arm_length");
+      } else if (ts.shape == "coin") {
+        ts.diameter = s.positive("diameter", ts.diameter);
+        ts.thickness = s.positive("thickness", ts.thickness);
+      } else if (ts.shape == "box") {
+        ts.size = s.vec3("size", Vec3::Zero());
+        if (!(ts.size.minCoeff() > 0.0)) s.fail(s.node("size"), "size", "expected 3 positive edge lengths [m]");
+      } else {
+        ts.radius = s.positive("radius", std::nullopt);
+        ts.height = s.positive("height", std::nullopt);
+      }
+      if (ts.shape != "sphere") {
+        ts.crust = s.number("crust", -1.0, 0.0, kInf, true);
+        const double smallest = ts.shape == "cross" ? std::min(ts.arm_width, ts.thickness)
+                                : ts.shape == "coin" ? std::min(ts.diameter, ts.thickness)
+                                : ts.shape == "box"  ? ts.size.minCoeff()
+                                                     : std::min(2 * ts.radius, ts.height);
+        if (s.has("crust") && ts.crust >= 0.5 * smallest)
+          s.fail(s.node("crust"), "crust", fmt::format("must be below half the smallest dimension ({} m)", 0.5 * smallest));
+      }
       for (const TypeSpec& o : c.types)
         if (o.name == ts.name) s.fail(s.node("name"), "name", "duplicate particle type name");
       s.finish();

@@ -18,10 +18,20 @@ struct CaseError : std::runtime_error {
 
 struct TypeSpec {
   std::string name;
-  std::string shape;  // "sphere"
-  double radius = 0.0;
-  double density = 0.0;
+  std::string shape;  // "sphere", "cross", "box", "cylinder", "coin"
+  double radius = 0.0;        // sphere, cylinder [m]
+  double density = 0.0;       // [kg/m^3]
+  double arm_length = 0.027;  // cross (Fig. 4b) [m]
+  double arm_width = 0.002;
+  double thickness = 0.003;   // cross, coin [m]
+  double diameter = 0.027;    // coin: circumscribed diameter of the cross [m]
+  Vec3 size = Vec3::Zero();   // box: full edge lengths [m]
+  double height = 0.0;        // cylinder [m]
+  double crust = -1.0;        // < 0: default_crust (5 % of the smallest dimension)
 };
+
+// The particle type a spec describes (mass properties in the principal frame).
+ParticleType make_type(const TypeSpec& t);
 
 enum class GateMotion { None, Instant, Lift };
 

@@ -50,7 +50,7 @@ double pile_front(const System& sys) {
 
 void build_case(const CaseConfig& c, System& sys, std::mt19937_64& rng) {
   sys.params = c.sim;
-  for (const TypeSpec& t : c.types) sys.types.push_back(make_sphere_type(t.name, t.radius, t.density));
+  for (const TypeSpec& t : c.types) sys.types.push_back(make_type(t));
   sys.particle_particle = c.particle_particle;
   sys.particle_wall = c.particle_wall;
   add_box_walls(sys, c.box_length, c.box_width, c.box_height);
