@@ -43,12 +43,12 @@ struct ConvexPiece {
   enum Kind : std::uint8_t { Sphere, Box, Cylinder, Polyhedron };
 
   Kind kind = Sphere;
-  double crust = 0.0;                       // r [m]: core + ball(r) is the physical shape
-  Vec3 core_half_extents = Vec3::Zero();    // Box: half extents of the core [m]
-  double core_radius = 0.0;                 // Cylinder: radius of the core [m]
-  double core_half_height = 0.0;            // Cylinder: half height of the core along local z [m]
-  double core_bounding_radius = 0.0;        // max |x| over the core, local frame [m]
-  ConvexPolyhedron polyhedron;              // Polyhedron: core vertices
+  double crust = 0.0;                     // r [m]: core + ball(r) is the physical shape
+  Vec3 core_half_extents = Vec3::Zero();  // Box: half extents of the core [m]
+  double core_radius = 0.0;               // Cylinder: radius of the core [m]
+  double core_half_height = 0.0;          // Cylinder: half height of the core along local z [m]
+  double core_bounding_radius = 0.0;      // max |x| over the core, local frame [m]
+  ConvexPolyhedron polyhedron;            // Polyhedron: core vertices
 };
 
 // Sphere of the given radius: its core is the centre point and the crust is the

@@ -6,10 +6,15 @@
 // GJK implementation for collision detection of convex objects", J. Graphics Tools
 // 4(2), 1999: stop when the lower bound v.w/|v| is within a relative tolerance of the
 // upper bound |v|, when a support point repeats, or when |v| stops decreasing. The
-// sub-simplex solver is the Voronoi-region search of C. Ericson, "Real-Time Collision
-// Detection" (2005) sec. 5.1.5 (triangle) and 5.1.6 (tetrahedron), with the face case
-// computed as the projection of the origin onto the plane, which keeps the direction
-// of v accurate when |v| is much smaller than the shapes.
+// sub-simplex solver is the signed-volumes method of M. Montanari, N. Petrinic,
+// E. Barbieri, "Improving the GJK algorithm for faster and more reliable distance
+// queries between convex objects", ACM Trans. Graph. 36(3), 2017: barycentric weights
+// as signed lengths, areas and volumes in the best-conditioned projection. The
+// rejected alternative, Johnson's / Ericson's weights from products of dot products,
+// squares the condition number: on the slim triangles GJK builds against curved
+// cores (cylinders) it put the closest points millimetres off in our tests. v is a
+// convex combination of CSO points, so |v| never undershoots the distance by more
+// than rounding (eps times the pair's size, which also bounds its direction error).
 //
 // Units: SI (m). Frames: poses map local to world; the query runs in A's local frame
 // (one transform fewer per iteration, coordinates of the size of the pair); the
@@ -35,38 +40,55 @@ namespace tangle {
 // - cores intersect when |v| <= kGjkIntersectTol * max_i |y_i| over the simplex points
 //   y_i, i.e. 1e-10 of the pair's size (3e-12 m for the 27 mm spacer boxes): below
 //   that the direction of v is noise and the caller falls back to penetration depth;
-// - kGjkMaxIterations bounds the loop; polytope pairs converge in well under 20
-//   iterations, curved cores (cylinders) approach the tolerance linearly.
+// - a stalled search restarts (see gjk_run) at most kGjkMaxRestarts times and only
+//   while |v|^2 - v.w exceeds its rounding noise 32 eps |v| |w| (kGjkNoise2 is the
+//   square of the factor);
+// - kGjkMaxIterations bounds the loop, restarts included; polytope pairs converge in
+//   well under 20 iterations, curved cores (cylinders) approach the tolerance
+//   linearly, about a factor 4 in the gap per iteration.
 inline constexpr double kGjkRelTol2 = 1e-14;
 inline constexpr double kGjkIntersectTol = 1e-10;
-inline constexpr int kGjkMaxIterations = 64;
+inline constexpr int kGjkMaxIterations = 128;
+inline constexpr int kGjkMaxRestarts = 3;
+inline constexpr double kGjkNoise2 =
+    1024.0 * std::numeric_limits<double>::epsilon() * std::numeric_limits<double>::epsilon();
 
 // Support point pairs of the final simplex, in the pieces' local frames: rigid motion
-// keeps them points of the cores, so next step they are a valid warm start.
-// 196 bytes; a contact cache that cannot afford it can keep the normal instead.
+// keeps them points of the cores, so next step they are a valid warm start (200
+// bytes). A warm start from last step's normal alone was measured and dropped: it
+// took more iterations than a cold start (6.1 against 5.1 for the spacer boxes),
+// because a face's vertices tie along its own normal and the simplex that spans the
+// closest feature, the actual work of GJK, must be rebuilt anyway.
 struct GjkSimplex {
   std::array<Vec3, 4> a_local;  // support points of core A, A's local frame [m]
   std::array<Vec3, 4> b_local;  // support points of core B, B's local frame [m]
   int count = 0;                // 0: empty (cold start)
 };
+static_assert(sizeof(GjkSimplex) <= 200, "GjkSimplex is kept per contact: keep it small");
 
 struct GjkResult {
-  double distance = 0.0;          // d between the cores [m]; 0 when intersecting
-  Vec3 point_a = Vec3::Zero();    // closest point on core A, world [m]
-  Vec3 point_b = Vec3::Zero();    // closest point on core B, world [m]
-  Vec3 normal = Vec3::Zero();     // unit (point_a - point_b) / d, from B to A; 0 when intersecting
-  bool intersecting = false;      // cores overlap (d == 0 up to kGjkIntersectTol)
-  int iterations = 0;             // support point evaluations
-  GjkSimplex simplex;             // final simplex, for warm-starting the next query
+  double distance = 0.0;        // d between the cores [m]; 0 when intersecting
+  Vec3 point_a = Vec3::Zero();  // closest point on core A, world [m]
+  Vec3 point_b = Vec3::Zero();  // closest point on core B, world [m]
+  Vec3 normal = Vec3::Zero();   // unit (point_a - point_b) / d, from B to A; 0 when intersecting
+  bool intersecting = false;    // cores overlap (d == 0 up to kGjkIntersectTol)
+  int iterations = 0;           // support point evaluations
+  GjkSimplex simplex;           // final simplex, for warm-starting the next query
 };
 
 namespace gjk_detail {
 
-// A simplex vertex: y = a - b in A's frame, with a (A local) and b (B local).
+// A simplex vertex: the CSO point y = a - (R b + t) in A's frame, with a (A local),
+// b (B local) and bw = R b. Edges between vertices are formed as
+// (a_j - a_i) - (bw_j - bw_i): the translation t cancels exactly and so does bw when
+// both points come from the same vertex of B, so an edge between two nearby support
+// points (the slivers GJK builds against curved cores) keeps its digits, whereas
+// y_j - y_i would inherit the rounding of |y|, the size of the whole pair.
 struct Vertex {
   Vec3 y;
   Vec3 a;
   Vec3 b;
+  Vec3 bw;
 };
 
 struct Simplex {
@@ -74,14 +96,18 @@ struct Simplex {
   int count = 0;
 };
 
+inline Vec3 edge(const Simplex& s, int i, int j) {
+  return (s.v[j].a - s.v[i].a) - (s.v[j].bw - s.v[i].bw);
+}
+
 // Closest point of a simplex to the origin: the point, the supporting sub-simplex
 // (indices into the input) and its barycentric weights.
 struct Closest {
   Vec3 v;
   std::array<double, 4> lambda;
   std::array<std::uint8_t, 4> index;
-  int count;
-  bool inside;  // origin inside the tetrahedron
+  int count = 0;
+  bool inside = false;  // origin inside the tetrahedron
 };
 
 inline void set_vertex(const Simplex& s, int i, Closest& c) {
@@ -91,134 +117,138 @@ inline void set_vertex(const Simplex& s, int i, Closest& c) {
   c.count = 1;
 }
 
-// Segment y_i y_j: clamp the projection parameter of the origin (Ericson 5.1.2).
+inline bool same_sign(double a, double b) { return (a > 0.0 && b > 0.0) || (a < 0.0 && b < 0.0); }
+
+inline int largest_abs(const Vec3& x) {
+  const Vec3 a = x.cwiseAbs();
+  return a.x() >= a.y() ? (a.x() >= a.z() ? 0 : 2) : (a.y() >= a.z() ? 1 : 2);
+}
+
+// Keeps in c the closer of c and a candidate solution e.
+inline void keep_closer(Closest& c, double& best, const Closest& e) {
+  const double d = e.v.squaredNorm();
+  if (d < best) {
+    best = d;
+    c = e;
+  }
+}
+
+// S1D: segment y_i y_j (i < j): the origin's projection parameter on the line, which
+// is also the barycentric weight of y_j.
 inline void solve_segment(const Simplex& s, int i, int j, Closest& c) {
-  const Vec3& p = s.v[i].y;
-  const Vec3 e = s.v[j].y - p;
-  const double ee = e.squaredNorm();
-  const double t = ee > 0.0 ? -p.dot(e) / ee : 0.0;
-  if (t <= 0.0) return set_vertex(s, i, c);
-  if (t >= 1.0) return set_vertex(s, j, c);
-  c.v = p + t * e;
-  c.lambda[0] = 1.0 - t;
-  c.lambda[1] = t;
+  const Vec3& a = s.v[i].y;
+  const Vec3 t = edge(s, i, j);
+  const double tt = t.squaredNorm();
+  const double u = tt > 0.0 ? -a.dot(t) / tt : 0.0;
+  if (!(u > 0.0)) return set_vertex(s, i, c);
+  if (!(u < 1.0)) return set_vertex(s, j, c);
+  c.v = a + u * t;
+  c.lambda[0] = 1.0 - u;
+  c.lambda[1] = u;
   c.index[0] = std::uint8_t(i);
   c.index[1] = std::uint8_t(j);
   c.count = 2;
 }
 
-// Triangle y_i y_j y_k: Voronoi regions of Ericson 5.1.5 (ClosestPtPointTriangle with
-// p = origin). Returns the squared distance.
-inline double solve_triangle(const Simplex& s, int i, int j, int k, Closest& c) {
+// S2D: triangle y_i y_j y_k (i < j < k), in coordinates relative to y_i. The origin
+// is projected on the plane and its barycentric weights are signed areas in the
+// coordinate plane where the triangle's projection is largest. skip_ij: the caller
+// already holds the closest point of edge y_i y_j. Returns |v|^2.
+inline double solve_triangle(const Simplex& s, int i, int j, int k, Closest& c, bool skip_ij) {
   const Vec3& a = s.v[i].y;
-  const Vec3& b = s.v[j].y;
-  const Vec3& cc = s.v[k].y;
-  const Vec3 ab = b - a;
-  const Vec3 ac = cc - a;
-  const double d1 = -ab.dot(a);
-  const double d2 = -ac.dot(a);
-  if (d1 <= 0.0 && d2 <= 0.0) {
-    set_vertex(s, i, c);
-    return c.v.squaredNorm();
-  }
-  const double d3 = -ab.dot(b);
-  const double d4 = -ac.dot(b);
-  if (d3 >= 0.0 && d4 <= d3) {
-    set_vertex(s, j, c);
-    return c.v.squaredNorm();
-  }
-  const double d5 = -ab.dot(cc);
-  const double d6 = -ac.dot(cc);
-  if (d6 >= 0.0 && d5 <= d6) {
-    set_vertex(s, k, c);
-    return c.v.squaredNorm();
-  }
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-    solve_segment(s, i, j, c);
-    return c.v.squaredNorm();
-  }
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-    solve_segment(s, i, k, c);
-    return c.v.squaredNorm();
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
-    solve_segment(s, j, k, c);
-    return c.v.squaredNorm();
-  }
-  // Face region. va + vb + vc = |ab x ac|^2 (Lagrange identity); a sliver whose
-  // normal is lost in rounding has no trustworthy face region, so take its best edge.
+  const Vec3 ab = edge(s, i, j);
+  const Vec3 ac = edge(s, i, k);
   const Vec3 n = ab.cross(ac);
   const double nn = n.squaredNorm();
-  const double sum = va + vb + vc;
-  if (!(nn > 1e-24 * ab.squaredNorm() * ac.squaredNorm()) || !(sum > 0.0)) {
-    Closest e;
-    solve_segment(s, i, j, c);
-    double best = c.v.squaredNorm();
-    solve_segment(s, i, k, e);
-    if (double d = e.v.squaredNorm(); d < best) {
-      best = d;
-      c = e;
+  double best = std::numeric_limits<double>::infinity();
+  Closest e;
+  if (nn > 1e-24 * ab.squaredNorm() * ac.squaredNorm()) {
+    // q: the origin's projection on the plane, relative to y_i.
+    const Vec3 q = (n.dot(a) / nn) * n - a;
+    const int drop = largest_abs(n);
+    const int x = (drop + 1) % 3;
+    const int y = (drop + 2) % 3;
+    auto cross2 = [x, y](const Vec3& p, const Vec3& r) { return p[x] * r[y] - p[y] * r[x]; };
+    const double mu = cross2(ab, ac);
+    const double wa = cross2(ab - q, ac - q);
+    const double wb = cross2(q, ac);
+    const double wc = cross2(ab, q);
+    if (same_sign(mu, wa) && same_sign(mu, wb) && same_sign(mu, wc)) {
+      // v as a convex combination: it stays a CSO point to rounding, so |v| never
+      // undershoots the distance and stalls GJK early.
+      const double sum = wa + wb + wc;
+      c.lambda[0] = wa / sum;
+      c.lambda[1] = wb / sum;
+      c.lambda[2] = wc / sum;
+      c.v = a + c.lambda[1] * ab + c.lambda[2] * ac;
+      c.index[0] = std::uint8_t(i);
+      c.index[1] = std::uint8_t(j);
+      c.index[2] = std::uint8_t(k);
+      c.count = 3;
+      return c.v.squaredNorm();
     }
-    solve_segment(s, j, k, e);
-    if (double d = e.v.squaredNorm(); d < best) {
-      best = d;
-      c = e;
-    }
-    return best;
   }
-  // Projection of the origin onto the plane: its direction is n itself, exact to
-  // rounding, whereas a + v ab + w ac loses digits when |v| << |a|.
-  c.v = (n.dot(a) / nn) * n;
-  c.lambda[0] = va / sum;
-  c.lambda[1] = vb / sum;
-  c.lambda[2] = vc / sum;
-  c.index[0] = std::uint8_t(i);
-  c.index[1] = std::uint8_t(j);
-  c.index[2] = std::uint8_t(k);
-  c.count = 3;
-  return c.v.squaredNorm();
+  // Outside, or a sliver whose normal is lost in rounding: the best edge. Montanari et
+  // al. test only the edges opposite the wrong-sign weights, but on the slim
+  // triangles built against curved cores those signs are noise and the chosen edge
+  // can miss the previous closest point, which stalls GJK before it converges (seen:
+  // 1e-5 rad normals). All three edges cost little more.
+  if (!skip_ij) {
+    solve_segment(s, i, j, e);
+    keep_closer(c, best, e);
+  }
+  solve_segment(s, i, k, e);
+  keep_closer(c, best, e);
+  solve_segment(s, j, k, e);
+  keep_closer(c, best, e);
+  return best;
 }
 
-// Tetrahedron: test every face whose plane has the origin on the far side from the
-// fourth vertex (Ericson 5.1.6); none such means the origin is inside. A face of a
-// flat tetrahedron cannot decide sides, so it is tested too.
-inline void solve_tetrahedron(const Simplex& s, Closest& c) {
-  static constexpr int kFaces[4][4] = {{0, 1, 2, 3}, {0, 1, 3, 2}, {0, 2, 3, 1}, {1, 2, 3, 0}};
-  double best = std::numeric_limits<double>::infinity();
-  bool inside = true;
-  for (const auto& f : kFaces) {
-    const Vec3& a = s.v[f[0]].y;
-    const Vec3 n = (s.v[f[1]].y - a).cross(s.v[f[2]].y - a);
-    const double side_origin = -n.dot(a);
-    const Vec3 ad = s.v[f[3]].y - a;
-    const double side_opposite = n.dot(ad);
-    const bool flat = std::abs(side_opposite) <= 1e-12 * n.norm() * ad.norm();
-    if (!flat && side_origin * side_opposite > 0.0) continue;
-    inside = false;
-    Closest t;
-    const double d = solve_triangle(s, f[0], f[1], f[2], t);
-    if (d < best) {
-      best = d;
-      c = t;
-    }
-  }
-  c.inside = inside;
-  if (inside) {
+// S3D: tetrahedron, in coordinates relative to y_0. The origin's barycentric weights
+// are the signed volumes of the tetrahedra with the origin in place of each vertex;
+// all of the sign of the whole volume means inside. Otherwise all faces are tested
+// (for the reason given in S2D: against curved cores the new support point lies
+// almost in the plane of the old triangle and the volume signs are noise); with
+// `prev`, the closest point of face y0 y1 y2 (GJK's previous answer), only the three
+// faces through y3 are.
+inline void solve_tetrahedron(const Simplex& s, const Closest* prev, Closest& c) {
+  static constexpr int kFaces[4][3] = {{0, 1, 3}, {0, 2, 3}, {1, 2, 3}, {0, 1, 2}};
+  const Vec3 e1 = edge(s, 0, 1), e2 = edge(s, 0, 2), e3 = edge(s, 0, 3);
+  const Vec3 o = -s.v[0].y;
+  auto volume = [](const Vec3& p, const Vec3& q, const Vec3& r, const Vec3& t) {
+    return (q - p).dot((r - p).cross(t - p));
+  };
+  const Vec3 zero = Vec3::Zero();
+  const double vol = e1.dot(e2.cross(e3));
+  const std::array<double, 4> w = {volume(o, e1, e2, e3), volume(zero, o, e2, e3),
+                                   volume(zero, e1, o, e3), volume(zero, e1, e2, o)};
+  const bool flat = !(std::abs(vol) > 1e-12 * e1.norm() * e2.norm() * e3.norm());
+  if (!flat && same_sign(vol, w[0]) && same_sign(vol, w[1]) && same_sign(vol, w[2]) &&
+      same_sign(vol, w[3])) {
+    c.inside = true;
     c.v = Vec3::Zero();
     c.count = 4;
-    for (int i = 0; i < 4; ++i) {
-      c.index[i] = std::uint8_t(i);
-      c.lambda[i] = 0.25;
+    for (int m = 0; m < 4; ++m) {
+      c.index[m] = std::uint8_t(m);
+      c.lambda[m] = w[m] / vol;
     }
+    return;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  Closest e;
+  if (prev != nullptr) keep_closer(c, best, *prev);
+  for (int f = 0; f < (prev != nullptr ? 3 : 4); ++f) {
+    // Through y3 the edge of the old face is covered by prev.
+    solve_triangle(s, kFaces[f][0], kFaces[f][1], kFaces[f][2], e, prev != nullptr && f < 3);
+    keep_closer(c, best, e);
   }
 }
 
-inline Closest solve(const Simplex& s) {
+// Closest point of the simplex. prev: the closest point of the simplex without its
+// last vertex (the previous GJK answer, indices 0..count-2), which spares the
+// sub-simplices that do not contain the new vertex; null for a full solve.
+inline Closest solve(const Simplex& s, const Closest* prev) {
   Closest c;
-  c.inside = false;
   switch (s.count) {
     case 1:
       set_vertex(s, 0, c);
@@ -226,21 +256,26 @@ inline Closest solve(const Simplex& s) {
     case 2:
       solve_segment(s, 0, 1, c);
       break;
-    case 3:
-      solve_triangle(s, 0, 1, 2, c);
+    case 3: {
+      const double d = solve_triangle(s, 0, 1, 2, c, prev != nullptr);
+      if (prev != nullptr && c.count < 3 && prev->v.squaredNorm() < d) c = *prev;
       break;
+    }
     default:
-      solve_tetrahedron(s, c);
+      solve_tetrahedron(s, prev, c);
       break;
   }
   return c;
 }
 
-// Keeps the supporting vertices in place; the solvers list indices in increasing
-// order, so the compaction never overwrites a vertex it still needs.
-inline void reduce(Simplex& s, const Closest& c) {
-  for (int i = 0; i < c.count; ++i)
+// Keeps the supporting vertices in place and renumbers c to match; the solvers list
+// indices in increasing order, so the compaction never overwrites a vertex it still
+// needs.
+inline void reduce(Simplex& s, Closest& c) {
+  for (int i = 0; i < c.count; ++i) {
     if (c.index[i] != i) s.v[i] = s.v[c.index[i]];
+    c.index[i] = std::uint8_t(i);
+  }
   s.count = c.count;
 }
 
@@ -252,7 +287,7 @@ inline double max_norm2(const Simplex& s) {
 
 template <class ShapeA, class ShapeB>
 GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, const Pose& pb,
-                  const GjkSimplex* warm, const Vec3* normal_hint) {
+                  const GjkSimplex* warm) {
   // B relative to A: x_A = R x_B + t.
   const Mat3 ra_t = pa.rotation.transpose();
   const Mat3 r = ra_t * pb.rotation;
@@ -263,7 +298,8 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
     Vertex w;
     w.a = support_core_local(shape_a, d);
     w.b = support_core_local(shape_b, -(r.transpose() * d));
-    w.y = w.a - (r * w.b + t);
+    w.bw = r * w.b;
+    w.y = w.a - (w.bw + t);
     return w;
   };
 
@@ -278,32 +314,39 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
     for (int i = 0; i < cur.count; ++i) {
       cur.v[i].a = warm->a_local[i];
       cur.v[i].b = warm->b_local[i];
-      cur.v[i].y = cur.v[i].a - (r * cur.v[i].b + t);
+      cur.v[i].bw = r * cur.v[i].b;
+      cur.v[i].y = cur.v[i].a - (cur.v[i].bw + t);
     }
   } else {
-    // First direction: from A's centre towards B's (A - B points the other way), or
-    // the previous normal; -v is the search direction.
+    // First search direction: from A's centre towards B's.
     Vec3 d = t;
-    if (normal_hint != nullptr) d = -(ra_t * *normal_hint);
     if (!(d.squaredNorm() > 0.0)) d = Vec3::UnitX();
     cur.v[0] = support(d);
     cur.count = 1;
     iterations = 1;
   }
-  sol = solve(cur);
+  sol = solve(cur, nullptr);
   if (sol.inside)
     intersecting = true;
   else
     reduce(cur, sol);
   Vec3 v = sol.v;
   double vv = v.squaredNorm();
-  if (!intersecting && vv <= kGjkIntersectTol * kGjkIntersectTol * max_norm2(cur)) intersecting = true;
+  if (!intersecting && vv <= kGjkIntersectTol * kGjkIntersectTol * max_norm2(cur))
+    intersecting = true;
+
+  // Best stalled answer, kept across restarts (see below).
+  Simplex best_cur;
+  Closest best_sol = sol;
+  double best_vv = std::numeric_limits<double>::infinity();
+  int restarts = 0;
 
   while (!intersecting && iterations < kGjkMaxIterations) {
     const Vertex w = support(-v);
     ++iterations;
     // Van den Bergen's test: |v| - v.w/|v| bounds |v| - d from above.
-    if (vv - v.dot(w.y) <= kGjkRelTol2 * vv) break;
+    const double gap = vv - v.dot(w.y);
+    if (gap <= kGjkRelTol2 * vv) break;
     // A repeated support point means the simplex already spans the closest feature;
     // comparing the local points is exact because they are recomputed bit for bit.
     bool repeated = false;
@@ -312,7 +355,7 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
     if (repeated) break;
 
     cur.v[cur.count++] = w;
-    const Closest c = solve(cur);
+    Closest c = solve(cur, &sol);
     if (c.inside) {
       sol = c;
       intersecting = true;
@@ -323,6 +366,26 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
     // answer (van den Bergen sec. 4.1).
     if (!(vv_new < vv)) {
       --cur.count;
+      // Against a curved core GJK crawls along the surface and can stall on a sliver
+      // simplex (two support points 1e-13 m apart) with the bounds still 1e-10 apart,
+      // i.e. a normal only good to ~1e-5 rad. A fresh simplex from the latest support
+      // point converges past that. A gap within the rounding noise of v.w (the new
+      // point's own rounding, ~eps |v| |w|) is a polytope face seen from another of
+      // its vertices: nothing to gain there.
+      if (restarts < kGjkMaxRestarts && gap * gap > kGjkNoise2 * vv * w.y.squaredNorm()) {
+        ++restarts;
+        if (vv < best_vv) {
+          best_cur = cur;
+          best_sol = sol;
+          best_vv = vv;
+        }
+        cur.v[0] = w;
+        cur.count = 1;
+        sol = solve(cur, nullptr);
+        v = sol.v;
+        vv = v.squaredNorm();
+        continue;
+      }
       break;
     }
     reduce(cur, c);
@@ -335,6 +398,12 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
     }
   }
 
+  if (!intersecting && best_vv < vv) {
+    cur = best_cur;
+    sol = best_sol;
+    vv = best_vv;
+    v = sol.v;
+  }
   out.iterations = iterations;
   out.intersecting = intersecting;
   out.simplex.count = cur.count;
@@ -369,22 +438,14 @@ GjkResult gjk_run(const ShapeA& shape_a, const Pose& pa, const ShapeB& shape_b, 
 // Cold query: the first search direction joins the two local origins.
 template <class ShapeA, class ShapeB>
 GjkResult gjk_distance(const ShapeA& a, const Pose& pa, const ShapeB& b, const Pose& pb) {
-  return gjk_detail::gjk_run(a, pa, b, pb, nullptr, nullptr);
+  return gjk_detail::gjk_run(a, pa, b, pb, nullptr);
 }
 
 // Warm query from last step's simplex (GjkResult::simplex); an empty one is a cold start.
 template <class ShapeA, class ShapeB>
 GjkResult gjk_distance(const ShapeA& a, const Pose& pa, const ShapeB& b, const Pose& pb,
                        const GjkSimplex& warm) {
-  return gjk_detail::gjk_run(a, pa, b, pb, &warm, nullptr);
-}
-
-// Warm query from a direction only: `normal_hint` is last step's unit normal from B to
-// A (world), the cheap cache when the simplex is not kept.
-template <class ShapeA, class ShapeB>
-GjkResult gjk_distance_from_normal(const ShapeA& a, const Pose& pa, const ShapeB& b,
-                                   const Pose& pb, const Vec3& normal_hint) {
-  return gjk_detail::gjk_run(a, pa, b, pb, nullptr, &normal_hint);
+  return gjk_detail::gjk_run(a, pa, b, pb, &warm);
 }
 
 // ---- Contact rule of DESIGN.md decision 4 ----
@@ -397,9 +458,9 @@ enum class ContactStatus : std::uint8_t {
 
 struct CrustContact {
   ContactStatus status = ContactStatus::Separated;
-  double delta = 0.0;            // normal overlap delta_n = r_a + r_b - d [m]
-  Vec3 normal = Vec3::Zero();    // unit, from B to A (world)
-  Vec3 point = Vec3::Zero();     // contact point C, world [m]
+  double delta = 0.0;          // normal overlap delta_n = r_a + r_b - d [m]
+  Vec3 normal = Vec3::Zero();  // unit, from B to A (world)
+  Vec3 point = Vec3::Zero();   // contact point C, world [m]
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap
