@@ -15,6 +15,10 @@ endfunction()
 tangle_test(contact_params_test kernels/contact_params_test.cpp)
 tangle_test(contact_law_test kernels/contact_law_test.cpp)
 tangle_test(rigid_body_test kernels/rigid_body_test.cpp)
+# Narrow phase (GJK, box SAT, libccd fallback): header-only, so no tangle_core.
+add_executable(gjk_test kernels/gjk_test.cpp)
+target_link_libraries(gjk_test PRIVATE tangle_kernels ccd GTest::gtest GTest::gtest_main)
+gtest_discover_tests(gjk_test DISCOVERY_TIMEOUT 60)
 # --- model ---
 tangle_test(particle_type_test model/particle_type_test.cpp)
 # --- broadphase ---

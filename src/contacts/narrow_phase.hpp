@@ -5,9 +5,8 @@
 //   box-box                      cached separating axis (one axis, ~5-9 ns), then the
 //                                15-axis test on the sharp boxes (an exact reject:
 //                                the rounded box lies inside the sharp one);
-//   any pair                     GJK distance between the cores, warm-started from
-//                                last step's normal; intersecting cores fall back to
-//                                libccd's EPA (counted).
+//   any pair                     GJK distance between the cores; intersecting cores
+//                                fall back to libccd's EPA (counted).
 // Reads poses and pieces; writes the per-contact axis cache and the fallback count.
 #pragma once
 #include <cstdint>
@@ -70,9 +69,11 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     axis = -1;
   }
   ++st.gjk;
-  const GjkResult g = hint.squaredNorm() > 0.5
-                          ? gjk_distance_from_normal(pa.shape, xa, pb.shape, xb, hint)
-                          : gjk_distance(pa.shape, xa, pb.shape, xb);
+  // Cold GJK: a normal-only warm start measured slower than cold (6.1 against 5.1
+  // iterations on the spacer boxes); the simplex warm start (84 ns against 345) needs a
+  // 200-byte cache per contact, not kept yet.
+  (void)hint;
+  const GjkResult g = gjk_distance(pa.shape, xa, pb.shape, xb);
   CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
   if (c.status == ContactStatus::CoresIntersect) {
     ++st.fallback;
