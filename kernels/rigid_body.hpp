@@ -44,12 +44,22 @@ inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Ve
                               double dt, bool isotropic) {
   if (isotropic) {
     omega += (0.5 * dt / inertia[0]) * torque;
-    const double w = omega.norm();
-    if (w > 0.0) {
-      const double half = 0.5 * w * dt;
-      const Vec3 axis = omega * (std::sin(half) / w);
-      q = Quat(std::cos(half), axis.x(), axis.y(), axis.z()) * q;
+    // Exact rotation by |omega| dt about omega. For the half angle h below 1e-3 (every
+    // DEM step: omega dt is tiny) the Taylor series to h^5 is exact to round-off
+    // (the next term is h^7/5040 < 2e-25) and saves the trigonometric calls.
+    const double w2 = omega.squaredNorm();
+    const double h2 = 0.25 * dt * dt * w2;
+    double c, s_over_w;  // cos(h), sin(h) / |omega|
+    if (h2 < 1e-6) {
+      c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 / 720.0));
+      s_over_w = 0.5 * dt * (1.0 - h2 * (1.0 / 6.0 - h2 / 120.0));
+    } else {
+      const double w = std::sqrt(w2), h = 0.5 * w * dt;
+      c = std::cos(h);
+      s_over_w = std::sin(h) / w;
     }
+    const Vec3 axis = omega * s_over_w;
+    q = Quat(c, axis.x(), axis.y(), axis.z()) * q;
     q.normalize();
     return;
   }

@@ -8,15 +8,18 @@ namespace tangle {
 
 void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const {
   out.clear();
+  const bool cached = pair_simplex.size() == pairs.size();
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    if (!pair_active[k]) continue;
+    const std::uint32_t simplex = cached ? pair_simplex[k] : 0u;
+    if (!pair_active[k] && simplex == 0) continue;
     const PairContact& p = pairs[k];
-    out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb, pair_hist[k]});
+    out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb,
+                   pair_active[k] ? pair_hist[k] : ContactHistory{}, simplex, pair_active[k] != 0});
   }
   for (std::size_t k = 0; k < walls.size(); ++k) {
     if (!wall_active[k]) continue;
     const WallContact& c = walls[k];
-    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k]});
+    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k], 0u, true});
   }
 }
 
@@ -39,11 +42,11 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
       if (carry[k].id_a <= max_id) carry_index_[cursor[carry[k].id_a]++] = k;
   }
   auto find_carry = [&](std::uint32_t ia, std::uint32_t ib, std::uint16_t pa,
-                        std::uint16_t pb) -> const ContactHistory* {
+                        std::uint16_t pb) -> const KeyedHistory* {
     if (ia > max_id) return nullptr;
     for (std::uint32_t r = carry_start_[ia]; r < carry_start_[ia + 1]; ++r) {
       const KeyedHistory& c = carry[carry_index_[r]];
-      if (c.id_b == ib && c.pa == pa && c.pb == pb) return &c.h;
+      if (c.id_b == ib && c.pa == pa && c.pb == pb) return &c;
     }
     return nullptr;
   };
@@ -75,14 +78,18 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
   pairs.shrink_to_fit();
   pair_axis.assign(pairs.size(), -1);
+  pair_simplex.assign(pairs.size(), 0u);
   pair_hist.assign(pairs.size(), ContactHistory{});
   pair_active.assign(pairs.size(), 0);
   pair_out.resize(pairs.size());
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const PairContact& p = pairs[k];
-    if (const ContactHistory* h = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
-      pair_hist[k] = *h;
-      pair_active[k] = 1;
+    if (const KeyedHistory* c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
+      pair_simplex[k] = c->simplex;
+      if (c->active) {
+        pair_hist[k] = c->h;
+        pair_active[k] = 1;
+      }
     }
   }
 
@@ -110,8 +117,8 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   wall_out.resize(walls.size());
   for (std::size_t k = 0; k < walls.size(); ++k) {
     const WallContact& c = walls[k];
-    if (const ContactHistory* h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag)) {
-      wall_hist[k] = *h;
+    if (const KeyedHistory* h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag)) {
+      wall_hist[k] = h->h;
       wall_active[k] = 1;
     }
   }

@@ -44,6 +44,11 @@ struct KeyedHistory {
   std::uint32_t id_a, id_b;
   std::uint16_t pa, pb;
   ContactHistory h;
+  // Cached narrow-phase data: last step's GJK simplex. Carried even for a pair not in
+  // contact, because a warm and a cold GJK agree only to round-off: dropping the
+  // cache at a rebuild would make the bits depend on when the lists were rebuilt.
+  std::uint32_t simplex = 0;
+  bool active = true;  // touching: h is meaningful
 };
 
 // Per-contact output of a step, kept for the gather, the diagnostics and the analysis.
@@ -63,6 +68,7 @@ class ContactSet {
   // [group_start[g], group_start[g+1]). Duplicate contacts are merged within a group.
   std::vector<std::uint32_t> group_start;
   std::vector<std::int8_t> pair_axis;     // cached separating axis of a box pair, -1: none
+  std::vector<std::uint32_t> pair_simplex;  // cached GJK simplex (narrow_phase.hpp), 0: none
 
   std::vector<WallContact> walls;          // grouped by particle, CSR by wall_start
   std::vector<std::uint32_t> wall_start;   // size N + 1
@@ -75,8 +81,8 @@ class ContactSet {
   std::vector<std::uint32_t> inc_start;
   std::vector<std::uint32_t> inc;
 
-  // Snapshot of every touching contact, keyed by ids (call before the store is
-  // re-sorted). Pair contacts first, then wall contacts.
+  // Snapshot of every touching contact and every cached simplex, keyed by ids (call
+  // before the store is re-sorted). Pair contacts first, then wall contacts.
   void collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const;
 
   // Builds the lists for the current (already re-sorted) store from the candidate

@@ -23,24 +23,60 @@ struct NarrowStats {
   std::uint64_t sat_cached = 0;  // rejected by the cached axis
   std::uint64_t sat_full = 0;    // rejected by the full separating-axis test
   std::uint64_t gjk = 0;         // resolved by GJK (contact or not)
+  std::uint64_t gjk_warm = 0;    // of which warm-started from last step's simplex
+  std::uint64_t gjk_cold = 0;
   std::uint64_t fallback = 0;    // cores intersected: libccd EPA
   NarrowStats& operator+=(const NarrowStats& o) {
     sat_cached += o.sat_cached;
     sat_full += o.sat_full;
     gjk += o.gjk;
+    gjk_warm += o.gjk_warm;
+    gjk_cold += o.gjk_cold;
     fallback += o.fallback;
     return *this;
   }
 };
+
+// Last step's GJK simplex of a pair of box (or sphere) cores, in 4 bytes instead of
+// GjkSimplex's 200: every support point of a box core is one of its corners, so a
+// point is the 3 sign bits of a corner (a sphere core is its centre). Bits 0-2 hold
+// the count, then 6 bits per point (A's corner, B's corner). 0 = cold start.
+inline bool simplex_encodable(const Piece& p) {
+  return p.kind == PieceKind::Box || p.kind == PieceKind::Sphere;
+}
+inline std::uint32_t corner_bits(const Vec3& local) {
+  return (local.x() > 0.0 ? 1u : 0u) | (local.y() > 0.0 ? 2u : 0u) | (local.z() > 0.0 ? 4u : 0u);
+}
+inline Vec3 corner_of(const Piece& p, std::uint32_t bits) {
+  if (p.kind != PieceKind::Box) return Vec3::Zero();
+  const Vec3& h = p.shape.core_half_extents;
+  return Vec3(bits & 1u ? h.x() : -h.x(), bits & 2u ? h.y() : -h.y(), bits & 4u ? h.z() : -h.z());
+}
+inline std::uint32_t encode_simplex(const GjkSimplex& s) {
+  std::uint32_t code = static_cast<std::uint32_t>(s.count);
+  for (int i = 0; i < s.count; ++i)
+    code |= (corner_bits(s.a_local[i]) | corner_bits(s.b_local[i]) << 3) << (3 + 6 * i);
+  return code;
+}
+inline GjkSimplex decode_simplex(std::uint32_t code, const Piece& pa, const Piece& pb) {
+  GjkSimplex s;
+  s.count = static_cast<int>(code & 7u);
+  for (int i = 0; i < s.count; ++i) {
+    const std::uint32_t bits = code >> (3 + 6 * i);
+    s.a_local[i] = corner_of(pa, bits & 7u);
+    s.b_local[i] = corner_of(pb, (bits >> 3) & 7u);
+  }
+  return s;
+}
 
 inline Pose piece_pose(const Vec3& x, const Mat3& r, const Piece& p) {
   return Pose{x + r * p.position, r * p.rotation};
 }
 
 // Piece pair. `axis` is the cached separating axis of a box pair (-1: none);
-// `hint` last step's normal (zero: cold start).
+// `simplex` last step's GJK simplex (encode_simplex; 0: cold start).
 inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
-                                  std::int8_t& axis, const Vec3& hint, NarrowStats& st) {
+                                  std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
   if (pa.kind == PieceKind::Sphere && pb.kind == PieceKind::Sphere) {
     CrustContact c;
     const Vec3 d = xa.position - xb.position;
@@ -53,8 +89,14 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     c.point = xa.position - (pa.radius - 0.5 * c.delta) * c.normal;
     return c;
   }
-  if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius))
+  if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius)) {
+    // Forget the caches here, at a moment fixed by the motion alone: a pair this far
+    // apart may leave the neighbour list, and when it comes back it must start cold
+    // whatever the rebuild schedule was (bitwise restart determinism).
+    simplex = 0;
+    axis = -1;
     return CrustContact{};
+  }
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
     if (axis >= 0 && box_separated_on_axis(pa.half_extents, xa, pb.half_extents, xb, axis, 0.0)) {
       ++st.sat_cached;
@@ -69,11 +111,18 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     axis = -1;
   }
   ++st.gjk;
-  // Cold GJK: a normal-only warm start measured slower than cold (6.1 against 5.1
-  // iterations on the spacer boxes); the simplex warm start (84 ns against 345) needs a
-  // 200-byte cache per contact, not kept yet.
-  (void)hint;
-  const GjkResult g = gjk_distance(pa.shape, xa, pb.shape, xb);
+  // Warm start from last step's simplex (84 ns against 345 cold, measured); a
+  // normal-only warm start measured slower than cold (6.1 against 5.1 iterations).
+  const bool cacheable = simplex_encodable(pa) && simplex_encodable(pb);
+  const GjkResult g = cacheable && simplex != 0
+                          ? gjk_distance(pa.shape, xa, pb.shape, xb, decode_simplex(simplex, pa, pb))
+                          : gjk_distance(pa.shape, xa, pb.shape, xb);
+  if (cacheable) {
+    ++(simplex != 0 ? st.gjk_warm : st.gjk_cold);
+    simplex = g.intersecting ? 0u : encode_simplex(g.simplex);
+  } else {
+    ++st.gjk_cold;
+  }
   CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
   if (c.status == ContactStatus::CoresIntersect) {
     ++st.fallback;

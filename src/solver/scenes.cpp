@@ -1,6 +1,7 @@
 #include "solver/scenes.hpp"
 
 #include <cmath>
+#include <numbers>
 
 namespace tangle {
 
@@ -38,12 +39,29 @@ std::size_t add_gate(System& sys, double x_gate, double width, double height, bo
 
 double fill_lattice(System& sys, std::uint16_t type_index, std::size_t count, const Vec3& lo,
                     const Vec3& hi, double gap, double speed, std::mt19937_64& rng) {
-  const double r = sys.types[type_index].bounding_radius;
+  const ParticleType& type = sys.types[type_index];
+  const double r = type.bounding_radius;
+  // A sphere sits in a cube of its diameter. Any other particle is laid nearly flat
+  // (body z up, a random heading, a tilt of at most kTilt), so a layer is as thick as
+  // the particle's z extent plus what the tilt adds: a cross column is then 3.6 mm
+  // per layer instead of 27 mm.
+  constexpr double kTilt = 0.05;  // [rad]
+  double zhalf = r;
+  if (!type.single_sphere) {
+    zhalf = 0.0;
+    for (const Piece& p : type.pieces) {
+      Vec3 h = Vec3::Constant(p.radius);
+      if (p.kind == PieceKind::Box) h = p.rotation.cwiseAbs() * p.half_extents;
+      zhalf = std::max(zhalf, std::abs(p.position.z()) + h.z());
+    }
+    zhalf += r * std::sin(kTilt);
+  }
   const double a = 2.0 * r * (1.0 + gap);
+  const double az = 2.0 * zhalf * (1.0 + gap);
   const int nx = std::max(1, static_cast<int>(std::floor((hi.x() - lo.x() - 2 * r) / a)) + 1);
   const int ny = std::max(1, static_cast<int>(std::floor((hi.y() - lo.y() - 2 * r) / a)) + 1);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double jitter = 0.5 * (a - 2.0 * r);
+  const double jitter = 0.5 * (a - 2.0 * r), jitter_z = 0.5 * (az - 2.0 * zhalf);
   double top = lo.z();
   sys.store.reserve(sys.store.size() + count);
   for (std::size_t k = 0; k < count; ++k) {
@@ -51,12 +69,21 @@ double fill_lattice(System& sys, std::uint16_t type_index, std::size_t count, co
     const std::size_t in = k % (static_cast<std::size_t>(nx) * ny);
     const int ix = static_cast<int>(in % nx), iy = static_cast<int>(in / nx);
     Vec3 p(lo.x() + r + 0.5 * (a - 2 * r) + ix * a, lo.y() + r + 0.5 * (a - 2 * r) + iy * a,
-           lo.z() + r + 0.5 * (a - 2 * r) + static_cast<double>(layer) * a);
+           lo.z() + zhalf + 0.5 * (az - 2 * zhalf) + static_cast<double>(layer) * az);
     p.x() = std::min(p.x(), hi.x() - r);
     p.y() = std::min(p.y(), hi.y() - r);
-    p += jitter * Vec3(u(rng), u(rng), u(rng));
-    Quat q(u(rng), u(rng), u(rng), u(rng));
-    if (q.norm() < 1e-3) q = Quat::Identity();
+    p += Vec3(jitter * u(rng), jitter * u(rng), jitter_z * u(rng));
+    Quat q;
+    if (type.single_sphere) {
+      q = Quat(u(rng), u(rng), u(rng), u(rng));
+      if (q.norm() < 1e-3) q = Quat::Identity();
+    } else {
+      const double heading = std::numbers::pi * u(rng);
+      const Vec3 tilt_axis(u(rng), u(rng), 0.0);
+      q = Quat(Eigen::AngleAxisd(heading, Vec3::UnitZ()));
+      if (tilt_axis.norm() > 1e-9)
+        q = Quat(Eigen::AngleAxisd(kTilt * std::abs(u(rng)), tilt_axis.normalized())) * q;
+    }
     const std::size_t i = sys.store.add(type_index, p, q.normalized());
     Vec3 dir(u(rng), u(rng), u(rng));
     if (dir.norm() > 1e-12) sys.store.v[i] = speed * std::abs(u(rng)) * dir.normalized();

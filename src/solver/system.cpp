@@ -159,6 +159,7 @@ void System::step() {
   const double dt = params.dt;
   const std::size_t n = store.size();
   double max_disp = 0.0;
+  double t0 = omp_get_wtime();
 #pragma omp parallel for schedule(static) reduction(max : max_disp) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types[store.type[i]];
@@ -173,24 +174,32 @@ void System::step() {
     const double s = w.velocity.norm() * dt;
     if (s > 0.0) {
       w.point += w.velocity * dt;
-      wall_disp_ = std::max(wall_disp_, wall_disp_ + s);
+      wall_disp_ += s;
     }
   }
   time += dt;
   ++step_count;
+  double t1 = omp_get_wtime();
+  stage_times.integrate += t1 - t0;
   // Pairs stay valid while 2 max_disp <= skin; walls while max_disp + wall_disp <= skin.
   if (max_disp > 0.5 * skin_ || wall_disp_ > 0.5 * skin_) {
     carry_.clear();
     contacts.collect_history(store, carry_);
     rebuild();
+    t0 = omp_get_wtime();
+    stage_times.rebuild += t0 - t1;
+    t1 = t0;
   }
   compute_forces();
+  t0 = omp_get_wtime();
+  stage_times.forces += t0 - t1;
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types[store.type[i]];
     kick(store.v[i], store.f[i], 1.0 / t.mass, dt);
     rotate_kick(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
   }
+  stage_times.integrate += omp_get_wtime() - t0;
 }
 
 void System::compute_forces() {
@@ -421,9 +430,8 @@ void System::generic_contacts(NarrowStats& st) {
       const PairContact& pc = cs.pairs[k];
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
-      const Vec3 hint = cs.pair_active[k] ? cs.pair_hist[k].n_prev : Vec3::Zero();
       cc[k - k0] = piece_contact(pa, piece_pose(x[a], ra, pa), pb, piece_pose(x[b], rb, pb),
-                                 cs.pair_axis[k], hint, st);
+                                 cs.pair_axis[k], cs.pair_simplex[k], st);
     }
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
       CrustContact& c2 = cc[k2 - k0];

@@ -27,6 +27,13 @@ struct SimParams {
   bool allow_large_dt = false;              // accept dt > T_c / 10
 };
 
+// Wall-clock seconds spent in each stage of the step, accumulated since the start.
+struct StageTimes {
+  double integrate = 0;  // both half steps, walls, displacement check
+  double rebuild = 0;    // re-sort, cell grid, neighbour lists, history carry
+  double forces = 0;     // narrow phase, contact law, accumulation
+};
+
 struct Diagnostics {
   double mean_speed = 0, max_speed = 0, mean_omega = 0;
   double ke_trans = 0, ke_rot = 0;
@@ -53,6 +60,7 @@ class System {
   std::uint64_t step_count = 0;
   std::uint64_t rebuild_count = 0;
   NarrowStats narrow_stats;  // how each narrow-phase level resolved, since the start
+  StageTimes stage_times;
   static constexpr std::size_t kMaxPieces = 8;
 
   // Resolves the coefficients of every material pair, checks the time step against

@@ -104,5 +104,54 @@ TEST(Determinism, SameBitsForAnyStorageOrder) {
   EXPECT_EQ(bit_differences(a, b), 0u);
 }
 
+// 200 crosses (Table I) thrown at 0.3 m/s into each other in a 6 x 6 cm column: the
+// narrow phase with its caches (separating axis, GJK simplex) and the merge.
+const System& cross_start() {
+  static System sys = [] {
+    System s;
+    s.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
+    MaterialSpec m;
+    m.kn = 4.5e5;
+    m.en = 0.85;
+    m.kt = 300.0;
+    m.gamma_t = 1e3;
+    m.mu = 0.46;
+    s.particle_particle = m;
+    m.mu = 0.62;
+    s.particle_wall = m;
+    s.params.dt = 2.5e-6;
+    add_box_walls(s, 0.06, 0.06, 0.3);
+    std::mt19937_64 rng(11);
+    fill_lattice(s, 0, 200, Vec3::Zero(), Vec3(0.06, 0.06, 0.0), 0.0, 0.3, rng);
+    s.prepare();
+    for (int k = 0; k < 6000; ++k) s.step();
+    return s;
+  }();
+  return sys;
+}
+
+TEST(Determinism, CrossesSameBitsForThreadsAndStorageOrder) {
+  const System& start = cross_start();
+  // Collisions are brief at these speeds: what matters is that every narrow-phase
+  // level and the caches have been exercised before and during the comparison.
+  ASSERT_GT(start.narrow_stats.gjk_warm, 1000u);
+  ASSERT_GT(start.narrow_stats.sat_cached + start.narrow_stats.sat_full, 1000u);
+  const StateById one = run_steps(start, 1, 1500);
+  const StateById two = run_steps(start, 2, 1500);
+  EXPECT_EQ(bit_differences(one, two), 0u);
+
+  System shuffled = start;
+  const std::vector<KeyedHistory> hist = shuffled.history();
+  std::vector<std::uint32_t> perm(shuffled.store.size());
+  std::iota(perm.begin(), perm.end(), 0u);
+  std::mt19937_64 rng(5);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  shuffled.store.permute(perm);
+  shuffled.contacts = ContactSet{};
+  shuffled.prepare(hist, /*forces_valid=*/true);
+  EXPECT_EQ(bit_differences(one, run_steps(shuffled, 1, 1500)), 0u);
+  EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
+}
+
 }  // namespace
 }  // namespace tangle
