@@ -23,16 +23,31 @@ inline void kick_drift(Vec3& x, Vec3& v, const Vec3& f, double inv_m, double dt)
 }
 inline void kick(Vec3& v, const Vec3& f, double inv_m, double dt) { v += (0.5 * dt * inv_m) * f; }
 
+// cos and sin of a small angle: below 1e-3 rad (every sub-rotation of a DEM step)
+// the series to x^5 / x^6 is exact to round-off (next terms below 2e-25 relative).
+inline void cos_sin(double x, double& c, double& s) {
+  const double x2 = x * x;
+  if (x2 < 1e-6) {
+    c = 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 / 720.0));
+    s = x * (1.0 - x2 * (1.0 / 6.0 - x2 / 120.0));
+  } else {
+    c = std::cos(x);
+    s = std::sin(x);
+  }
+}
+
 // Rotation of q by the body-axis rotation angle phi about principal axis k, and
 // the matching counter-rotation of the body-frame angular momentum lb.
 inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
-  const double c = std::cos(phi), s = std::sin(phi);
+  double c, s;
+  cos_sin(phi, c, s);
   const int i = (k + 1) % 3, j = (k + 2) % 3;
   const double li = lb[i], lj = lb[j];
   // In the rotated body frame the fixed world vector L appears turned by -phi.
   lb[i] = c * li + s * lj;
   lb[j] = -s * li + c * lj;
-  const double ch = std::cos(0.5 * phi), sh = std::sin(0.5 * phi);
+  double ch, sh;
+  cos_sin(0.5 * phi, ch, sh);
   Quat r(ch, 0, 0, 0);
   r.coeffs()[k] = sh;  // coeffs() is (x, y, z, w)
   q = q * r;

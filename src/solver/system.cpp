@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <new>
 
 #include "contacts/narrow_phase.hpp"
 #include "kernels/rigid_body.hpp"
@@ -149,6 +150,10 @@ void System::rebuild() {
     store.x_ref[i] = store.x[i];
     store.q_ref[i] = store.q[i];
   }
+  piece_offset_.resize(n + 1);
+  piece_offset_[0] = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    piece_offset_[i + 1] = piece_offset_[i] + static_cast<std::uint32_t>(types[store.type[i]].pieces.size());
   grid_.find_pairs(store.x, radius_, skin_, candidates_);
   contacts.rebuild(store, types, walls, candidates_, skin_, carry_);
   wall_disp_ = 0.0;
@@ -264,9 +269,6 @@ void System::compute_forces_impl() {
       ContactOutput& out = cs.pair_out[k];
       if (dist2 >= rsum * rsum || dist2 == 0.0) {
         cs.pair_active[k] = 0;
-        out.f.setZero();
-        out.ta.setZero();
-        out.tb.setZero();
         continue;
       }
       const double dist = std::sqrt(dist2);
@@ -304,8 +306,6 @@ void System::compute_forces_impl() {
       const double delta = r - pr.distance;
       if (!wall.active || delta <= 0.0) {
         cs.wall_active[k] = 0;
-        out.f.setZero();
-        out.ta.setZero();
         continue;
       }
       const Vec3 nrm = pr.normal;
@@ -328,8 +328,11 @@ void System::compute_forces_impl() {
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
+      // Only touching contacts have an output this step (the flag is one byte; the
+      // output 72).
       for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
         const std::uint32_t code = cs.inc[r];
+        if (!cs.pair_active[code >> 1]) continue;
         const ContactOutput& o = cs.pair_out[code >> 1];
         if (code & 1u) {
           fsum -= o.f;
@@ -340,6 +343,7 @@ void System::compute_forces_impl() {
         }
       }
       for (std::uint32_t r = cs.wall_start[i]; r < cs.wall_start[i + 1]; ++r) {
+        if (!cs.wall_active[r]) continue;
         fsum += cs.wall_out[r].f;
         tsum += cs.wall_out[r].ta;
       }
@@ -402,6 +406,13 @@ void System::generic_contacts(NarrowStats& st) {
     return all;
   };
 
+  // Per-group scratch without the cost of value-initialising kMaxPieces^2 contacts
+  // (4 KB) for every particle pair of every step: slots are constructed as they are filled.
+  union Slot {
+    CrustContact c;
+    Slot() {}
+  };
+
   auto apply = [&](ContactHistory& h, std::uint8_t& active, ContactOutput& out,
                    const CrustContact& c, const ContactCoeffs& coef, double r_eff,
                    std::uint32_t a, const Vec3& vb, const Vec3& wb, const Vec3& xb, bool wall) {
@@ -418,20 +429,35 @@ void System::generic_contacts(NarrowStats& st) {
     out.tb = wall ? Vec3::Zero() : Vec3(-(lb.cross(fo.force)) - fo.torque);
   };
 
+  // World poses of every piece, once per step (a pair loop would redo each a dozen times).
+  const std::size_t np_total = piece_offset_.empty() ? 0 : piece_offset_.back();
+  piece_pose_.resize(np_total);
+  const std::size_t n_all = store.size();
+#pragma omp for schedule(static)
+  for (std::size_t i = 0; i < n_all; ++i) {
+    const ParticleType& t = types[type[i]];
+    const Mat3 r = store.q[i].toRotationMatrix();
+    for (std::size_t p = 0; p < t.pieces.size(); ++p)
+      piece_pose_[piece_offset_[i] + p] = piece_pose(x[i], r, t.pieces[p]);
+  }
+  const Pose* poses = piece_pose_.data();
+
 #pragma omp for schedule(dynamic, 64) nowait
   for (std::size_t g = 0; g < ng; ++g) {
     const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
     const ParticleType& ta = types[type[a]];
     const ParticleType& tb = types[type[b]];
-    const Mat3 ra = store.q[a].toRotationMatrix(), rb = store.q[b].toRotationMatrix();
-    CrustContact cc[kMaxPieces * kMaxPieces];
+    Slot slots[kMaxPieces * kMaxPieces];
+    CrustContact* cc = &slots[0].c;
+    static_assert(sizeof(Slot) == sizeof(CrustContact));
     for (std::uint32_t k = k0; k < k1; ++k) {
       const PairContact& pc = cs.pairs[k];
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
-      cc[k - k0] = piece_contact(pa, piece_pose(x[a], ra, pa), pb, piece_pose(x[b], rb, pb),
-                                 cs.pair_axis[k], cs.pair_simplex[k], st);
+      new (&cc[k - k0]) CrustContact(piece_contact(pa, poses[piece_offset_[a] + pc.pa], pb,
+                                                   poses[piece_offset_[b] + pc.pb],
+                                                   cs.pair_axis[k], cs.pair_simplex[k], st));
     }
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
       CrustContact& c2 = cc[k2 - k0];
@@ -455,9 +481,6 @@ void System::generic_contacts(NarrowStats& st) {
       const CrustContact& c = cc[k - k0];
       if (c.status != ContactStatus::Contact) {
         cs.pair_active[k] = 0;
-        out.f.setZero();
-        out.ta.setZero();
-        out.tb.setZero();
         continue;
       }
       apply(cs.pair_hist[k], cs.pair_active[k], out, c, pp_coeffs_[ci], pp_reff_[ci], a, v[b],
@@ -472,16 +495,20 @@ void System::generic_contacts(NarrowStats& st) {
     if (k0 == k1) continue;
     const ParticleType& t = types[type[i]];
     const Mat3 r = store.q[i].toRotationMatrix();
-    CrustContact cc[kMaxPieces * 8];
+    Slot slots[kMaxPieces * 8];
+    CrustContact* cc = &slots[0].c;
     const std::uint32_t kmax = std::min<std::uint32_t>(k1, k0 + kMaxPieces * 8);
     for (std::uint32_t k = k0; k < kmax; ++k) {
       const WallContact& wc = cs.walls[k];
       const Wall& wall = walls[wc.wall];
-      cc[k - k0] = CrustContact{};
-      if (!wall.active) continue;
+      if (!wall.active) {
+        new (&cc[k - k0]) CrustContact();
+        continue;
+      }
       const Piece& p = t.pieces[wc.piece];
       const Pose plate{wall.point, (Mat3() << wall.normal, wall.u, wall.v).finished()};
-      cc[k - k0] = wall_contact(p, piece_pose(x[i], r, p), wall, plates_[wc.wall], plate, st);
+      new (&cc[k - k0])
+          CrustContact(wall_contact(p, poses[piece_offset_[i] + wc.piece], wall, plates_[wc.wall], plate, st));
     }
     for (std::uint32_t k2 = k0 + 1; k2 < kmax; ++k2) {
       CrustContact& c2 = cc[k2 - k0];
@@ -503,8 +530,6 @@ void System::generic_contacts(NarrowStats& st) {
       const CrustContact& c = cc[k - k0];
       if (c.status != ContactStatus::Contact) {
         cs.wall_active[k] = 0;
-        out.f.setZero();
-        out.ta.setZero();
         continue;
       }
       const double r_eff = t.pieces[wc.piece].radius;

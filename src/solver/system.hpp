@@ -97,6 +97,8 @@ class System {
   template <bool Memory, bool Rolling>
   void generic_contacts(NarrowStats& st);
   std::vector<ConvexPiece> plates_;       // walls as GJK shapes (rectangles)
+  std::vector<std::uint32_t> piece_offset_;  // first piece pose of each particle (storage order)
+  std::vector<Pose> piece_pose_;             // world pose of every piece, this step
 
   std::vector<ContactCoeffs> pp_coeffs_;  // [type_a * ntypes + type_b]
   std::vector<ContactCoeffs> pw_coeffs_;  // [type * nwalls + wall]
