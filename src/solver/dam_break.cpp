@@ -68,10 +68,13 @@ std::string RunSummary::to_json() const {
       "  \"H_inf\": {:.6g},\n  \"L_inf\": {:.6g},\n  \"regime\": \"{}\",\n  \"settle_time\": {:.6g},\n"
       "  \"run_time\": {:.6g},\n  \"steps\": {},\n  \"rebuilds\": {},\n  \"wall_seconds\": {:.4g},\n"
       "  \"particle_steps_per_second\": {:.4g},\n  \"final_mean_speed\": {:.4g},\n"
-      "  \"final_contacts\": {},\n  \"reached_rest\": {}\n}}\n",
+      "  \"final_contacts\": {},\n  \"reached_rest\": {},\n"
+      "  \"narrow_phase\": {{\"sat_cached\": {}, \"sat_full\": {}, \"gjk_warm\": {}, "
+      "\"gjk_cold\": {}, \"fallbacks\": {}}}\n}}\n",
       case_name, n, h0, l0, w0, h_inf, l_inf, regime, settle_time, run_time, steps, rebuilds,
       wall_seconds, particle_steps_per_second, final_mean_speed, final_contacts,
-      reached_rest ? "true" : "false");
+      reached_rest ? "true" : "false", narrow.sat_cached, narrow.sat_full, narrow.gjk_warm,
+      narrow.gjk_cold, narrow.fallback);
 }
 
 std::string RunSummary::to_text() const {
@@ -80,12 +83,14 @@ std::string RunSummary::to_text() const {
       "  column    H0 = {:.2f} cm, L0 = {:.2f} cm, W0 = {:.2f} cm (a = H0/L0 = {:.2f})\n"
       "  deposit   H_inf = {:.2f} cm, L_inf = {:.2f} cm, (L_inf - L0)/L0 = {:.3f}, regime {}\n"
       "  time      settle {:.3f} s, run {:.3f} s simulated{}; {} steps, {} list rebuilds\n"
-      "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n",
+      "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n"
+      "  narrow    {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks\n",
       case_name, n, 100 * h0, 100 * l0, 100 * w0, l0 > 0 ? h0 / l0 : 0.0, 100 * h_inf, 100 * l_inf,
       l0 > 0 ? (l_inf - l0) / l0 : 0.0, regime, settle_time, run_time,
       reached_rest ? " (to rest)" : " (t_max reached)", steps, rebuilds, wall_seconds,
       particle_steps_per_second, 1e9 / std::max(1.0, particle_steps_per_second),
-      omp_get_max_threads());
+      omp_get_max_threads(), narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm,
+      narrow.sat_full + narrow.sat_cached, narrow.sat_cached, narrow.fallback);
 }
 
 RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
@@ -203,6 +208,7 @@ RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
       static_cast<double>(sum.steps) * sum.n / std::max(sum.wall_seconds, 1e-9);
   sum.final_mean_speed = d.mean_speed;
   sum.final_contacts = d.contacts;
+  sum.narrow = sys.narrow_stats;
   std::ofstream js(std::filesystem::path(c.output_dir) / "summary.json");
   js << sum.to_json();
   return sum;

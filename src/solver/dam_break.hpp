@@ -24,6 +24,7 @@ struct RunSummary {
   double particle_steps_per_second = 0;
   double final_mean_speed = 0;
   std::size_t final_contacts = 0;
+  NarrowStats narrow;                // how the narrow phase resolved piece pairs
   bool reached_rest = false;
   std::string to_json() const;
   std::string to_text() const;

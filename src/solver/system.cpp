@@ -274,10 +274,10 @@ void System::compute_forces_impl() {
       const double dist = std::sqrt(dist2);
       const Vec3 nrm = d / dist;
       const double delta = rsum - dist;
-      // Contact point: midpoint of the surface points ca - ra n and cb + rb n.
-      const Vec3 pt = ca - (ra - 0.5 * delta) * nrm;
-      const Vec3 la = pt - x[a], lb = pt - x[b];
-      const Vec3 v_rel = (v[a] + w[a].cross(la)) - (v[b] + w[b].cross(lb));
+      // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
+      // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
+      const double sa = ra - 0.5 * delta, sb = rb - 0.5 * delta;
+      const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
       const Vec3 w_rel = w[a] - w[b];
       ContactHistory& h = cs.pair_hist[k];
       if (!cs.pair_active[k]) {
@@ -287,9 +287,10 @@ void System::compute_forces_impl() {
       const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
       const ContactForceOut fo = contact_force<Memory, Rolling>(
           pp_coeffs_[ci], nrm, delta, v_rel, w_rel, pp_reff_[ci], dt, h);
+      const Vec3 nxf = nrm.cross(fo.force);
       out.f = fo.force;
-      out.ta = la.cross(fo.force) + fo.torque;
-      out.tb = -(lb.cross(fo.force)) - fo.torque;
+      out.ta = fo.torque - sa * nxf;
+      out.tb = -sb * nxf - fo.torque;
     }
 
 #pragma omp for schedule(static)
