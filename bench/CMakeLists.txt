@@ -7,4 +7,12 @@ function(tangle_bench name)
 endfunction()
 
 # --- kernels ---
+# narrow phase: GJK cold/warm, box SAT, cached axis, libccd MPR/GJK, deep fallback [ns/pair]
+add_executable(narrowphase_bench narrowphase_bench.cpp)
+target_link_libraries(narrowphase_bench PRIVATE tangle_kernels ccd benchmark::benchmark)
+# sphere contact law (BM_ContactForce): in sphere_bench, registered under steps
 # --- steps ---
+# sphere engine: contact law, cell list, history carry, forces, whole step
+tangle_bench(sphere_bench sphere_bench.cpp)
+# crosses: whole step with the narrow-phase levels counted
+tangle_bench(cross_bench cross_bench.cpp)

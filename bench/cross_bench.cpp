@@ -1,0 +1,70 @@
+// The whole step on a column of the paper's crosses (Table I), 1 and 2 threads, with
+// the narrow-phase levels counted. The column is the flat lattice of fill_lattice
+// after 0.1 s of fall and impact (not yet the dense settled packing of issue 3).
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <map>
+#include <memory>
+
+#include "solver/scenes.hpp"
+
+namespace tangle {
+namespace {
+
+std::unique_ptr<System> make_column(std::size_t n) {
+  auto s = std::make_unique<System>();
+  s->types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
+  MaterialSpec m;
+  m.kn = 4.5e5;
+  m.en = 0.85;
+  m.kt = 300.0;
+  m.gamma_t = 1e3;
+  m.mu = 0.46;
+  s->particle_particle = m;
+  m.mu = 0.62;
+  s->particle_wall = m;
+  s->params.dt = 2.5e-6;
+  const double side = std::sqrt(static_cast<double>(n) / 16.0) * 0.03;  // 16 layers
+  add_box_walls(*s, side, side, 1.0);
+  std::mt19937_64 rng(1);
+  fill_lattice(*s, 0, n, Vec3::Zero(), Vec3(side, side, 0.0), 0.02, 0.0, rng);
+  s->prepare();
+  while (s->time < 0.1) s->step();
+  return s;
+}
+
+const System& column(std::size_t n) {
+  static std::map<std::size_t, std::unique_ptr<System>> cache;
+  auto it = cache.find(n);
+  if (it == cache.end()) it = cache.emplace(n, make_column(n)).first;
+  return *it->second;
+}
+
+void BM_CrossStep(benchmark::State& state) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  System sys = column(n);
+  omp_set_num_threads(threads);
+  sys.narrow_stats = {};
+  for (auto _ : state) sys.step();
+  const double ps = static_cast<double>(n) * static_cast<double>(state.iterations());
+  // A rate of ps / 1e9 per second, inverted: nanoseconds per particle-step.
+  state.counters["ns_per_particle_step"] =
+      benchmark::Counter(ps / 1e9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  const Diagnostics d = sys.diagnostics();
+  state.counters["contacts_per_cross"] = (2.0 * d.contacts + d.wall_contacts) / n;
+  state.counters["piece_pairs_per_cross"] = static_cast<double>(sys.contacts.pairs.size()) / n;
+  state.counters["sat_cached"] = sys.narrow_stats.sat_cached / ps;
+  state.counters["sat_full"] = sys.narrow_stats.sat_full / ps;
+  state.counters["gjk_warm"] = sys.narrow_stats.gjk_warm / ps;
+  state.counters["gjk_cold"] = sys.narrow_stats.gjk_cold / ps;
+  state.counters["fallback"] = sys.narrow_stats.fallback / ps;
+  state.counters["mean_speed"] = d.mean_speed;
+}
+BENCHMARK(BM_CrossStep)->Args({3000, 1})->Args({3000, 2})->Iterations(300)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace tangle
+
+BENCHMARK_MAIN();
