@@ -1,5 +1,7 @@
 #include "contacts/contact_set.hpp"
 
+#include "kernels/box_sat.hpp"
+
 #include <algorithm>
 
 #include "solver/parallel.hpp"
@@ -66,10 +68,19 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
         // cannot touch before the next rebuild (the skin bounds the motion of every
         // point of either particle, rotation included).
         if (ta.pieces.size() > 1 || tb.pieces.size() > 1) {
-          const Vec3 ca = s.x[a] + s.q[a] * ta.pieces[pa].position;
-          const Vec3 cb = s.x[b] + s.q[b] * tb.pieces[pb].position;
-          const double reach = ta.pieces[pa].radius + tb.pieces[pb].radius + skin;
+          const Piece& qa = ta.pieces[pa];
+          const Piece& qb = tb.pieces[pb];
+          const Vec3 ca = s.x[a] + s.q[a] * qa.position;
+          const Vec3 cb = s.x[b] + s.q[b] * qb.position;
+          const double reach = qa.radius + qb.radius + skin;
           if ((ca - cb).squaredNorm() >= reach * reach) continue;
+          // Two boxes: their sharp boxes separated by more than the skin cannot touch
+          // before the next rebuild (an arm's bounding sphere is mostly empty space).
+          if (qa.kind == PieceKind::Box && qb.kind == PieceKind::Box) {
+            const Mat3 ra = s.q[a].toRotationMatrix(), rb = s.q[b].toRotationMatrix();
+            const Pose xa{ca, ra * qa.rotation}, xb{cb, rb * qb.rotation};
+            if (box_sat(qa.half_extents, xa, qb.half_extents, xb, skin).separated) continue;
+          }
         }
         pairs.push_back({a, b, pa, pb});
       }

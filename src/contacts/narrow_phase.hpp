@@ -98,14 +98,19 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     return CrustContact{};
   }
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
+    // A separating axis is a fact of the geometry, so forgetting the simplex here (as
+    // when the bounding spheres part) keeps the bits independent of the list, which
+    // may drop a pair separated by more than the skin.
     if (axis >= 0 && box_separated_on_axis(pa.half_extents, xa, pb.half_extents, xb, axis, 0.0)) {
       ++st.sat_cached;
+      simplex = 0;
       return CrustContact{};
     }
     const BoxSatResult s = box_sat(pa.half_extents, xa, pb.half_extents, xb, 0.0);
     if (s.separated) {
       axis = static_cast<std::int8_t>(s.axis);
       ++st.sat_full;
+      simplex = 0;
       return CrustContact{};
     }
     axis = -1;
