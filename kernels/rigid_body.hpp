@@ -48,9 +48,14 @@ inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
   lb[j] = -s * li + c * lj;
   double ch, sh;
   cos_sin(0.5 * phi, ch, sh);
-  Quat r(ch, 0, 0, 0);
-  r.coeffs()[k] = sh;  // coeffs() is (x, y, z, w)
-  q = q * r;
+  // q * (cos(phi/2) + sin(phi/2) e_k), written out: the right factor has one vector
+  // component, so the product needs 8 multiplications, not 16.
+  const double w = q.w();
+  const Vec3 v = q.vec();
+  Vec3 e = Vec3::Zero();
+  e[k] = sh;
+  const Vec3 nv = ch * v + w * e + v.cross(e);
+  q = Quat(ch * w - sh * v[k], nv.x(), nv.y(), nv.z());
 }
 
 // Half kick of the angular momentum by the world torque, then the free-rotor

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <new>
+#include <numbers>
 
 #include "contacts/narrow_phase.hpp"
 #include "kernels/rigid_body.hpp"
@@ -19,9 +20,16 @@ namespace {
 // over blocks, so diagnostics have the same bits for any thread count.
 constexpr std::size_t kReduceBlock = 2048;
 
-double quat_angle(const Quat& a, const Quat& b) {
-  const double c = std::min(1.0, std::abs(a.dot(b)));
-  return 2.0 * std::acos(c);
+// An upper bound on the rotation angle between two unit quaternions, without acos:
+// the chord c = |a -+ b| (the sign that makes it shortest) is 2 sin(angle / 4), and
+// asin(x) <= x + x^3 / 3 for x <= 1/2, so angle <= 2 c + c^3 / 6 up to c = 1
+// (3.5 % above the true angle at the most, at c = 1; never below it).
+double quat_angle_bound(const Quat& a, const Quat& b) {
+  const double s = a.dot(b) >= 0.0 ? 1.0 : -1.0;
+  const double c2 = (a.coeffs() - s * b.coeffs()).squaredNorm();
+  if (c2 >= 1.0) return std::numbers::pi;
+  const double c = std::sqrt(c2);
+  return 2.0 * c + c * c2 / 6.0;
 }
 }  // namespace
 
@@ -171,7 +179,7 @@ void System::step() {
     kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
     rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
     double d = (store.x[i] - store.x_ref[i]).norm();
-    if (t.rotation_arm > 0.0) d += t.rotation_arm * quat_angle(store.q[i], store.q_ref[i]);
+    if (t.rotation_arm > 0.0) d += t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]);
     max_disp = std::max(max_disp, d);
   }
   for (Wall& w : walls) {
