@@ -14,17 +14,7 @@ namespace {
 
 std::unique_ptr<System> make_column(std::size_t n) {
   auto s = std::make_unique<System>();
-  s->types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
-  MaterialSpec m;
-  m.kn = 4.5e5;
-  m.en = 0.85;
-  m.kt = 300.0;
-  m.gamma_t = 1e3;
-  m.mu = 0.46;
-  s->particle_particle = m;
-  m.mu = 0.62;
-  s->particle_wall = m;
-  s->params.dt = 2.5e-6;
+  use_paper_crosses(*s);
   const double side = std::sqrt(static_cast<double>(n) / 16.0) * 0.03;  // 16 layers
   add_box_walls(*s, side, side, 1.0);
   std::mt19937_64 rng(1);

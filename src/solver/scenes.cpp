@@ -92,6 +92,23 @@ double fill_lattice(System& sys, std::uint16_t type_index, std::size_t count, co
   return top;
 }
 
+MaterialSpec table1_material(double mu) {
+  MaterialSpec m;
+  m.kn = 4.5e5;
+  m.en = 0.85;
+  m.kt = 300.0;
+  m.gamma_t = 1e3;
+  m.mu = mu;
+  return m;
+}
+
+void use_paper_crosses(System& sys) {
+  sys.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
+  sys.particle_particle = table1_material(0.46);
+  sys.particle_wall = table1_material(0.62);
+  sys.params.dt = 2.5e-6;
+}
+
 void build_sphere_packing(System& sys, const PackingSpec& spec, bool settle) {
   sys.types.push_back(make_sphere_type("bead", spec.radius, spec.density));
   MaterialSpec m;

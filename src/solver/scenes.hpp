@@ -24,6 +24,14 @@ std::size_t add_gate(System& sys, double x_gate, double width, double height, bo
 double fill_lattice(System& sys, std::uint16_t type_index, std::size_t count, const Vec3& lo,
                     const Vec3& hi, double gap, double speed, std::mt19937_64& rng);
 
+// Table I of the paper (the crosses): k_n = 4.5e5 N/m, e_n = 0.85, k_t = 300 N/m,
+// gamma_t = 1e3 1/s, with the Coulomb coefficient mu (0.46 particle-particle, 0.62
+// particle-wall). The time step of Table I is 2.5e-6 s.
+MaterialSpec table1_material(double mu);
+
+// The paper's cross (27 x 2 x 3 mm, 770 kg/m^3) with the Table I materials and time step.
+void use_paper_crosses(System& sys);
+
 // A box of spheres poured on a lattice and settled under gravity with memory until
 // the mean speed is below `rest_speed` (or t_max): the dense packing of the
 // benchmarks and the determinism test. Material: glass-like beads, k_n from the

@@ -8,16 +8,7 @@
 namespace tangle {
 namespace {
 
-// Table I of the paper.
-MaterialSpec table1(double mu) {
-  MaterialSpec m;
-  m.kn = 4.5e5;
-  m.en = 0.85;
-  m.kt = 300.0;
-  m.gamma_t = 1e3;
-  m.mu = mu;
-  return m;
-}
+
 
 void floor_only(System& sys) {
   Wall f;
@@ -30,10 +21,7 @@ void floor_only(System& sys) {
 TEST(Cross, DroppedFlatComesToRestFlat) {
   omp_set_num_threads(1);
   System sys;
-  sys.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
-  sys.particle_particle = table1(0.46);
-  sys.particle_wall = table1(0.62);
-  sys.params.dt = 2.5e-6;  // Table I
+  use_paper_crosses(sys);
   floor_only(sys);
   const Quat q(Eigen::AngleAxisd(0.3, Vec3::UnitZ()));  // any heading, lying flat
   sys.store.add(0, Vec3(0.01, 0.02, 0.0015 + 2e-3), q);
@@ -60,8 +48,8 @@ double force_on_probe(const ParticleType& probe, double probe_half_height, doubl
   System sys;
   sys.types.push_back(base);
   sys.types.push_back(probe);
-  sys.particle_particle = table1(0.46);
-  sys.particle_wall = table1(0.62);
+  sys.particle_particle = table1_material(0.46);
+  sys.particle_wall = table1_material(0.62);
   sys.params.dt = 2.5e-6;
   sys.params.gravity = Vec3::Zero();
   sys.params.allow_large_dt = true;  // one force evaluation: the time step plays no part
@@ -104,8 +92,8 @@ TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {
   ParticleType probe = make_composite_type("bar", {bar}, 2500.0);
   System sys;
   sys.types = {cross, probe};
-  sys.particle_particle = table1(0.46);
-  sys.particle_wall = table1(0.62);
+  sys.particle_particle = table1_material(0.46);
+  sys.particle_wall = table1_material(0.62);
   sys.params.dt = 2.5e-6;
   sys.params.gravity = Vec3::Zero();
   sys.params.allow_large_dt = true;

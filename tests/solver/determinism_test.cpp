@@ -109,17 +109,7 @@ TEST(Determinism, SameBitsForAnyStorageOrder) {
 const System& cross_start() {
   static System sys = [] {
     System s;
-    s.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
-    MaterialSpec m;
-    m.kn = 4.5e5;
-    m.en = 0.85;
-    m.kt = 300.0;
-    m.gamma_t = 1e3;
-    m.mu = 0.46;
-    s.particle_particle = m;
-    m.mu = 0.62;
-    s.particle_wall = m;
-    s.params.dt = 2.5e-6;
+    use_paper_crosses(s);
     add_box_walls(s, 0.06, 0.06, 0.3);
     std::mt19937_64 rng(11);
     fill_lattice(s, 0, 200, Vec3::Zero(), Vec3(0.06, 0.06, 0.0), 0.0, 0.3, rng);
