@@ -67,6 +67,21 @@ const System& settling_start() {
   return sys;
 }
 
+// A copy whose storage is permuted at random, with the history carried by ids and the
+// lists rebuilt: what a re-sort or a restart from a checkpoint does.
+System shuffled_copy(const System& start, std::uint64_t seed) {
+  System s = start;
+  const std::vector<KeyedHistory> hist = s.history();
+  std::vector<std::uint32_t> perm(s.store.size());
+  std::iota(perm.begin(), perm.end(), 0u);
+  std::mt19937_64 rng(seed);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  s.store.permute(perm);
+  s.contacts = ContactSet{};
+  s.prepare(hist, /*forces_valid=*/true);
+  return s;
+}
+
 StateById run_steps(System s, int threads, int steps) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
@@ -88,17 +103,8 @@ TEST(Determinism, SameBitsForOneAndTwoThreads) {
 
 TEST(Determinism, SameBitsForAnyStorageOrder) {
   const System& start = settling_start();
-  System shuffled = start;
-  // Permute the storage at random, carry the history by ids, rebuild: what a restart does.
-  const std::vector<KeyedHistory> hist = shuffled.history();
-  ASSERT_FALSE(hist.empty());
-  std::vector<std::uint32_t> perm(shuffled.store.size());
-  std::iota(perm.begin(), perm.end(), 0u);
-  std::mt19937_64 rng(3);
-  std::shuffle(perm.begin(), perm.end(), rng);
-  shuffled.store.permute(perm);
-  shuffled.contacts = ContactSet{};
-  shuffled.prepare(hist, /*forces_valid=*/true);
+  ASSERT_FALSE(start.history().empty());
+  const System shuffled = shuffled_copy(start, 3);
   const StateById a = run_steps(start, 2, 500);
   const StateById b = run_steps(shuffled, 2, 500);
   EXPECT_EQ(bit_differences(a, b), 0u);
@@ -130,16 +136,7 @@ TEST(Determinism, CrossesSameBitsForThreadsAndStorageOrder) {
   const StateById two = run_steps(start, 2, 1500);
   EXPECT_EQ(bit_differences(one, two), 0u);
 
-  System shuffled = start;
-  const std::vector<KeyedHistory> hist = shuffled.history();
-  std::vector<std::uint32_t> perm(shuffled.store.size());
-  std::iota(perm.begin(), perm.end(), 0u);
-  std::mt19937_64 rng(5);
-  std::shuffle(perm.begin(), perm.end(), rng);
-  shuffled.store.permute(perm);
-  shuffled.contacts = ContactSet{};
-  shuffled.prepare(hist, /*forces_valid=*/true);
-  EXPECT_EQ(bit_differences(one, run_steps(shuffled, 1, 1500)), 0u);
+  EXPECT_EQ(bit_differences(one, run_steps(shuffled_copy(start, 5), 1, 1500)), 0u);
   EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
 }
 
