@@ -80,7 +80,9 @@ inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Ve
     }
     const Vec3 axis = omega * s_over_w;
     q = Quat(c, axis.x(), axis.y(), axis.z()) * q;
-    q.normalize();
+    // One Newton step towards |q| = 1 instead of a square root and a division: q is
+    // a product of unit quaternions, off by round-off only, and the step squares it.
+    q.coeffs() *= 1.5 - 0.5 * q.squaredNorm();
     return;
   }
   const Mat3 r = q.toRotationMatrix();

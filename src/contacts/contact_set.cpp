@@ -87,7 +87,6 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     if (group_start.back() == pairs.size()) group_start.pop_back();
   }
   group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
-  pairs.shrink_to_fit();
   pair_axis.assign(pairs.size(), -1);
   pair_simplex.assign(pairs.size(), 0u);
   pair_hist.assign(pairs.size(), ContactHistory{});
