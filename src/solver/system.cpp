@@ -143,7 +143,6 @@ void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
   }
   rebuild();
   if (!forces_valid) compute_forces();
-  prepared_ = true;
 }
 
 void System::rebuild() {

@@ -77,10 +77,6 @@ class System {
   // Forces on the current state (no integration). Public for tests.
   void compute_forces();
 
-  // Call when a wall was moved by hand (the gate): its displacement since the last
-  // rebuild counts against the skin.
-  void wall_moved(double displacement) { wall_disp_ += displacement; }
-
   Diagnostics diagnostics() const;
   double skin() const { return skin_; }
   // Smallest contact time T_c over all material pairs, and the pair it belongs to.
@@ -112,7 +108,6 @@ class System {
   double max_bounding_ = 0.0;
   double wall_disp_ = 0.0;
   bool rolling_ = false;
-  bool prepared_ = false;
 };
 
 }  // namespace tangle
