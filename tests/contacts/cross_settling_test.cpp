@@ -7,8 +7,13 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <random>
 
+#include "io/case_file.hpp"
+#include "solver/dam_break.hpp"
 #include "solver/scenes.hpp"
 
 namespace tangle {
@@ -84,6 +89,95 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
   const Vec3 up = sys.store.q[0] * Vec3::UnitZ();
   EXPECT_GT(std::abs(up.z()), 1.0 - 1e-9);
   EXPECT_EQ(d.wall_contacts, 2u);
+}
+
+// The issue's column: crosses poured at random places and orientations into a
+// 5 x 5 cm box (Table I, with memory) settle to rest, and stay there. Measured with
+// the case below: 30 crosses reach a mean speed of 1e-9 m/s after 0.41 to 0.47 s
+// (seeds 1-3), 60 crosses after 0.54 to 1.28 s, and a 60-cross column stepped on to
+// 2.7 s stays at ~5e-13 m/s (the round-off floor). Before the patch contacts
+// (contact_patch.hpp) and the continuous merge such columns crept at 5e-5 to
+// 1e-4 m/s. The bound is the issue's, 1e-8 m/s, on the mean and (ten times it) on
+// the fastest cross, checked every 1000 steps over 0.05 s after rest was reached, so
+// a pile that only passes through a quiet moment fails.
+TEST(CrossSettling, PouredColumnOfThirtyCrossesComesToRestAndStays) {
+  omp_set_num_threads(2);
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "tangle_cross_column";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path file = dir / "column.toml";
+  std::ofstream(file) << R"([simulation]
+dt = 2.5e-6
+seed = 2
+
+[[particles]]
+name = "cross"
+shape = "cross"
+density = 770.0
+
+[materials.particle_particle]
+kn = 4.5e5
+en = 0.85
+kt = 300.0
+gamma_t = 1000.0
+mu = 0.46
+
+[materials.particle_wall]
+kn = 4.5e5
+en = 0.85
+kt = 300.0
+gamma_t = 1000.0
+mu = 0.62
+
+[box]
+length = 0.05
+width = 0.05
+height = 0.20
+
+[fill]
+type = "cross"
+count = 30
+
+[pour]
+batch = 20
+interval = 0.03
+band = 0.04
+
+[settle]
+rest_speed = 1e-9
+t_max = 1.5
+)";
+  CaseConfig c = load_case(file.string());
+  c.output_dir = (dir / "run").string();
+  RunOptions opt;
+  opt.handle_signals = false;
+  const RunSummary s = run_case(c, opt);
+  ASSERT_TRUE(s.reached_rest) << "stopped by " << s.stop_reason << " at mean speed "
+                              << s.final_mean_speed;
+  EXPECT_EQ(s.n, 30u);
+  EXPECT_EQ(s.narrow.fallback, 0u);
+
+  System sys;
+  RunState run;
+  load_checkpoint_system(s.checkpoint, sys, run);
+  const double t_end = sys.time + 0.05;
+  double worst_mean = 0.0, worst_max = 0.0;
+  std::size_t contacts = 0;
+  while (sys.time < t_end) {
+    for (int k = 0; k < 1000; ++k) sys.step();
+    const Diagnostics d = sys.diagnostics();
+    worst_mean = std::max(worst_mean, d.mean_speed);
+    worst_max = std::max(worst_max, d.max_speed);
+    contacts = d.contacts + d.wall_contacts;
+  }
+  std::printf("30 poured crosses: rest (1e-9 m/s) at t = %.3f s; then over 0.05 s mean speed "
+              "<= %.2e m/s, fastest <= %.2e m/s, %zu contacts\n",
+              s.settle_time, worst_mean, worst_max, contacts);
+  EXPECT_LT(worst_mean, 1e-8);
+  EXPECT_LT(worst_max, 1e-7);
+  EXPECT_GE(contacts, 30u);  // a pile, not crosses lying apart on the floor
+  fs::remove_all(dir);
 }
 
 }  // namespace
