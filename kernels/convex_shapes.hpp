@@ -36,6 +36,17 @@ struct ConvexPolyhedron {
 };
 
 // One convex piece of a particle. Kind-specific fields are ignored by other kinds.
+// A face of a box core that another piece of the same particle covers in part: the
+// covered band, lo < t < hi along the face's local axis `along`, spans the face's
+// whole width in the other in-plane axis (the centre square of a cross on its second
+// arm's broad faces). That band belongs to the other piece's face; a flat contact there
+// is that piece's, so the face counts as the two strips on either side of it
+// (contact_patch.hpp). along = -1: the face is whole.
+struct FaceSplit {
+  int along = -1;
+  double lo = 0.0, hi = 0.0;
+};
+
 // The hot fields (kind, crust, box and cylinder core) come first, so a box pair reads
 // one cache line per piece; the polyhedron table follows and is read only for
 // polyhedra.

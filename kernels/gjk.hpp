@@ -474,6 +474,7 @@ struct CrustContact {
   Vec3 normal = Vec3::Zero();  // unit, from B to A (world)
   Vec3 point = Vec3::Zero();   // contact point C, world [m]
   PatchMoments moments;        // patch second moment about C [m^2]; 0 for a point contact
+  double w_bed = 0.0;          // weight of the patch's bed overlap in delta (contact_patch.hpp)
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap

@@ -108,15 +108,27 @@ struct PatchGeometry {
   double mean_p = 0.0;        // int p+ dA / area [m]
 };
 
+// Integrals of a patch, summed over the pieces of a split face (FaceSplit): the area
+// and its moments of the overlap polygons, and of the weights p+ (signed fan sums;
+// every piece keeps the winding of the whole face, so the signs cancel as for one).
+struct PatchSums {
+  double area = 0, asum = 0, au = 0, av = 0, auu = 0, auv = 0, avv = 0;
+  double ip = 0, ipu = 0, ipv = 0, ipp = 0, iuu = 0, iuv = 0, ivv = 0;
+  bool reached = false;  // some part of some piece within reach
+};
+
 // Reference face: origin o (a point of the reference core's face plane), unit in-plane
-// axes eu, ev, unit outward normal e towards the incident core; half sizes hu, hv of
-// the face (a plane: bounded = false). Incident face: its four corners in order around
-// it, world. reach = r_a + r_b. The reference surface lies crust_ref above its core
-// plane, the incident surface crust_inc below its core face. Returns false when the
-// patch is empty (no part of the incident face over the reference face within reach).
-inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e, double hu,
-                       double hv, bool bounded, const std::array<Vec3, 4>& corners, double reach,
-                       double crust_ref, double crust_inc, PatchGeometry& out) {
+// axes eu, ev, unit outward normal e towards the incident core; the face (or one piece
+// of it) is ulo <= u <= uhi, vlo <= v <= vhi (a plane: bounded = false). Incident face
+// (or one piece of it): its four corners in order around it, world. reach = r_a + r_b.
+// Adds this pair of pieces to the sums.
+// need_area / need_p: whether the caller uses the area moments (and mean_p) and the
+// weights' moments (apply_patch scales them by weights that are often exactly 0);
+// moments not needed are left zero, which is what the zero weight would make of them.
+inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
+                           double ulo, double uhi, double vlo, double vhi, bool bounded,
+                           const std::array<Vec3, 4>& corners, double reach, bool need_area,
+                           bool need_p, PatchSums& s) {
   using namespace patch_detail;
   Poly a, b;
   a.n = 4;
@@ -125,31 +137,30 @@ inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3
     a.p[i] = PVert{d.dot(eu), d.dot(ev), d.dot(e)};
   }
   if (bounded) {
-    clip(a, b, [hu](const PVert& q) { return q.u - hu; });
-    clip(b, a, [hu](const PVert& q) { return -q.u - hu; });
-    clip(a, b, [hv](const PVert& q) { return q.v - hv; });
-    clip(b, a, [hv](const PVert& q) { return -q.v - hv; });
+    clip(a, b, [uhi](const PVert& q) { return q.u - uhi; });
+    clip(b, a, [ulo](const PVert& q) { return ulo - q.u; });
+    clip(a, b, [vhi](const PVert& q) { return q.v - vhi; });
+    clip(b, a, [vlo](const PVert& q) { return vlo - q.v; });
   }
-  if (a.n < 3) return false;
-  const double area = polygon_area(a);
+  if (a.n < 3) return;
+  s.area += polygon_area(a);
   // Area, first and second moments of the overlap polygon (fan of signed triangles).
-  double au = 0, av = 0, auu = 0, auv = 0, avv = 0, asum = 0;
-  for (int i = 1; i + 1 < a.n; ++i) {
+  for (int i = 1; need_area && i + 1 < a.n; ++i) {
     const PVert& r0 = a.p[0]; const PVert& r1 = a.p[i]; const PVert& r2 = a.p[i + 1];
     const double tri = 0.5 * ((r1.u - r0.u) * (r2.v - r0.v) - (r2.u - r0.u) * (r1.v - r0.v));
-    asum += tri;
-    au += tri * (r0.u + r1.u + r2.u) / 3.0;
-    av += tri * (r0.v + r1.v + r2.v) / 3.0;
-    auu += tri / 6.0 * (r0.u * r0.u + r1.u * r1.u + r2.u * r2.u + r0.u * r1.u + r1.u * r2.u + r0.u * r2.u);
-    avv += tri / 6.0 * (r0.v * r0.v + r1.v * r1.v + r2.v * r2.v + r0.v * r1.v + r1.v * r2.v + r0.v * r2.v);
-    auv += tri / 12.0 * (2 * r0.u * r0.v + 2 * r1.u * r1.v + 2 * r2.u * r2.v + r0.u * r1.v + r1.u * r0.v + r1.u * r2.v + r2.u * r1.v + r0.u * r2.v + r2.u * r0.v);
+    s.asum += tri;
+    s.au += tri * (r0.u + r1.u + r2.u) / 3.0;
+    s.av += tri * (r0.v + r1.v + r2.v) / 3.0;
+    s.auu += tri / 6.0 * (r0.u * r0.u + r1.u * r1.u + r2.u * r2.u + r0.u * r1.u + r1.u * r2.u + r0.u * r2.u);
+    s.avv += tri / 6.0 * (r0.v * r0.v + r1.v * r1.v + r2.v * r2.v + r0.v * r1.v + r1.v * r2.v + r0.v * r2.v);
+    s.auv += tri / 12.0 * (2 * r0.u * r0.v + 2 * r1.u * r1.v + 2 * r2.u * r2.v + r0.u * r1.v + r1.u * r0.v + r1.u * r2.v + r2.u * r1.v + r0.u * r2.v + r2.u * r0.v);
   }
   clip(a, b, [reach](const PVert& q) { return q.g - reach; });  // keep p = reach - g >= 0
-  if (b.n < 3 || !(area > 0.0)) return false;
+  if (b.n < 3) return;
+  s.reached = true;
   // Integrals over the polygon by a fan of triangles (signed areas; the sign cancels):
   // int p, int y p, int p^2, p affine, in closed form.
   // int p y y^T by the degree-3 rule of Strang and Fix (exact for these cubics).
-  double ip = 0.0, ipu = 0.0, ipv = 0.0, ipp = 0.0, iuu = 0.0, iuv = 0.0, ivv = 0.0;
   const PVert& q0 = b.p[0];
   const double p0 = reach - q0.g;
   for (int i = 1; i + 1 < b.n; ++i) {
@@ -158,27 +169,40 @@ inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3
     const double p1 = reach - q1.g, p2 = reach - q2.g;
     const double tri = 0.5 * ((q1.u - q0.u) * (q2.v - q0.v) - (q2.u - q0.u) * (q1.v - q0.v));
     const double sp = p0 + p1 + p2;
-    ip += tri * sp / 3.0;
-    ipu += tri / 12.0 * ((q0.u + q1.u + q2.u) * sp + q0.u * p0 + q1.u * p1 + q2.u * p2);
-    ipv += tri / 12.0 * ((q0.v + q1.v + q2.v) * sp + q0.v * p0 + q1.v * p1 + q2.v * p2);
-    ipp += tri / 6.0 * (p0 * p0 + p1 * p1 + p2 * p2 + p0 * p1 + p1 * p2 + p0 * p2);
+    s.ip += tri * sp / 3.0;
+    s.ipu += tri / 12.0 * ((q0.u + q1.u + q2.u) * sp + q0.u * p0 + q1.u * p1 + q2.u * p2);
+    s.ipv += tri / 12.0 * ((q0.v + q1.v + q2.v) * sp + q0.v * p0 + q1.v * p1 + q2.v * p2);
+    s.ipp += tri / 6.0 * (p0 * p0 + p1 * p1 + p2 * p2 + p0 * p1 + p1 * p2 + p0 * p2);
     auto add = [&](double l0, double l1, double l2, double wq) {
       const double u = l0 * q0.u + l1 * q1.u + l2 * q2.u;
       const double v = l0 * q0.v + l1 * q1.v + l2 * q2.v;
       const double pw = wq * tri * (l0 * p0 + l1 * p1 + l2 * p2);
-      iuu += pw * u * u;
-      iuv += pw * u * v;
-      ivv += pw * v * v;
+      s.iuu += pw * u * u;
+      s.iuv += pw * u * v;
+      s.ivv += pw * v * v;
     };
+    if (!need_p) continue;
     add(1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, -27.0 / 48.0);
     add(0.6, 0.2, 0.2, 25.0 / 48.0);
     add(0.2, 0.6, 0.2, 25.0 / 48.0);
     add(0.2, 0.2, 0.6, 25.0 / 48.0);
   }
+}
+
+// The patch from its sums. The reference surface lies crust_ref above its core plane,
+// the incident surface crust_inc below its core face. Returns false when the patch is
+// empty (no part of the incident face over the reference face within reach).
+// area_norm > 0: the area the bed's mean is taken over, instead of the pieces' own.
+inline bool face_patch_finish(const PatchSums& s, const Vec3& o, const Vec3& eu, const Vec3& ev,
+                              const Vec3& e, double reach, double crust_ref, double crust_inc,
+                              PatchGeometry& out, bool need_area, bool need_p,
+                              double area_norm = 0.0) {
+  if (!s.reached || !(s.area > 0.0)) return false;
+  const double ip = s.ip;
   if (!(std::abs(ip) > 0.0)) return false;
-  const double cu = ipu / ip, cv = ipv / ip;
+  const double cu = s.ipu / ip, cv = s.ipv / ip;
   // p is affine, so its value at the p-weighted centroid is int p^2 / int p.
-  const double gc = reach - ipp / ip;
+  const double gc = reach - s.ipp / ip;
   out.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
   // Second moments about the point: of the overlap polygon's area (the bed), and of
   // the weights p+ (a tilted patch: the strip along an edge); a tiny negative
@@ -192,16 +216,31 @@ inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3
     m.yz = tu.y() * eu.z() + tv.y() * ev.z();
     m.zz = tu.z() * eu.z() + tv.z() * ev.z();
   };
-  const double juu = std::max(auu / asum - 2.0 * cu * au / asum + cu * cu, 0.0);
-  const double jvv = std::max(avv / asum - 2.0 * cv * av / asum + cv * cv, 0.0);
-  const double juv = auv / asum - cu * av / asum - cv * au / asum + cu * cv;
-  to_world(juu, juv, jvv, out.moments);
-  to_world(std::max(iuu / ip - cu * cu, 0.0), iuv / ip - cu * cv, std::max(ivv / ip - cv * cv, 0.0),
-           out.moments_p);
-  out.mean_p = std::abs(ip) / area;
+  double juu = 0.0, juv = 0.0, jvv = 0.0;
+  if (need_area) {
+    const double asum = s.asum;
+    juu = std::max(s.auu / asum - 2.0 * cu * s.au / asum + cu * cu, 0.0);
+    jvv = std::max(s.avv / asum - 2.0 * cv * s.av / asum + cv * cv, 0.0);
+    juv = s.auv / asum - cu * s.av / asum - cv * s.au / asum + cu * cv;
+    to_world(juu, juv, jvv, out.moments);
+  }
+  if (need_p)
+    to_world(std::max(s.iuu / ip - cu * cu, 0.0), s.iuv / ip - cu * cv,
+             std::max(s.ivv / ip - cv * cv, 0.0), out.moments_p);
+  out.mean_p = std::abs(ip) / (area_norm > 0.0 ? area_norm : s.area);
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&
          std::isfinite(out.mean_p);
+}
+
+// One whole reference face (half sizes hu, hv about o) and one whole incident face.
+inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e, double hu,
+                       double hv, bool bounded, const std::array<Vec3, 4>& corners, double reach,
+                       double crust_ref, double crust_inc, PatchGeometry& out,
+                       bool need_area = true, bool need_p = true) {
+  PatchSums s;
+  face_patch_add(o, eu, ev, e, -hu, hu, -hv, hv, bounded, corners, reach, need_area, need_p, s);
+  return face_patch_finish(s, o, eu, ev, e, reach, crust_ref, crust_inc, out, need_area, need_p);
 }
 
 // The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as
@@ -224,6 +263,41 @@ inline std::array<Vec3, 4> incident_face(const Vec3& hi, const Pose& xi, const V
     c[k] = xi.position + xi.rotation * l;
   }
   return c;
+}
+
+// The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as up
+// to two pieces (a split face, FaceSplit: the strips beside the band another piece
+// covers), each four world corners in the order of incident_face. Returns the count;
+// `split` tells whether the face was split.
+inline int incident_face_pieces(const Vec3& hi, const Pose& xi, const Vec3& e,
+                                const FaceSplit* splits, Vec3& outward,
+                                std::array<std::array<Vec3, 4>, 2>& out, bool& split) {
+  const Vec3 d = xi.rotation.transpose() * e;
+  const int m = patch_detail::largest_abs(d);
+  const int a = (m + 1) % 3, b = (m + 2) % 3;
+  const double side = d[m] > 0.0 ? -hi[m] : hi[m];
+  outward = (d[m] > 0.0 ? -1.0 : 1.0) * xi.rotation.col(m);
+  const FaceSplit* f = splits ? &splits[2 * m + (d[m] > 0.0 ? 0 : 1)] : nullptr;
+  split = f && f->along >= 0;
+  double lo[2][2] = {{-hi[a], -hi[b]}, {-hi[a], -hi[b]}}, up[2][2] = {{hi[a], hi[b]}, {hi[a], hi[b]}};
+  int count = 1;
+  if (split) {
+    const int j = f->along == a ? 0 : 1;
+    up[0][j] = f->lo;
+    lo[1][j] = f->hi;
+    count = 2;
+  }
+  static constexpr double kSu[4] = {1.0, -1.0, -1.0, 1.0};
+  static constexpr double kSv[4] = {1.0, 1.0, -1.0, -1.0};
+  for (int s = 0; s < count; ++s)
+    for (int k = 0; k < 4; ++k) {
+      Vec3 l;
+      l[m] = side;
+      l[a] = kSu[k] > 0.0 ? up[s][0] : lo[s][0];
+      l[b] = kSv[k] > 0.0 ? up[s][1] : lo[s][1];
+      out[s][k] = xi.position + xi.rotation * l;
+    }
+  return count;
 }
 
 // Face alignment beyond which the patch is used alone (cos 0.1 rad) and below which
@@ -251,10 +325,12 @@ inline constexpr double kBedSinNone = 2e-3;
 // Blends the patch into the point contact c (GJK's): the point with weight w_point,
 // the torques with w_face (the alignment of the faces with the contact normal), the
 // overlap with the faces' relative tilt (sine s_faces).
+inline double bed_weight(double s_faces) {
+  return smoothstep01((kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull));
+}
 inline void apply_patch(const PatchGeometry& g, double w_point, double w_face, double s_faces,
                         CrustContact& c) {
-  const double w_bed = smoothstep01((kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull));
-  const double wd = w_face * w_bed;
+  const double wd = w_face * bed_weight(s_faces);
   c.point = w_point * g.point + (1.0 - w_point) * c.point;
   c.delta = wd * g.mean_p + (1.0 - wd) * c.delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
@@ -265,12 +341,25 @@ inline void apply_patch(const PatchGeometry& g, double w_point, double w_face, d
   c.moments = PatchMoments{m.xx + mp.xx, m.xy + mp.xy, m.xz + mp.xz,
                            m.yy + mp.yy, m.yz + mp.yz, m.zz + mp.zz};
   c.patch = true;
+  c.w_bed = wd;
+}
+
+// A split face whose strips hold no patch while the whole face would: the contact is
+// in the band another piece of the particle covers, so that piece's contact carries
+// it. The bed part of the overlap (weight wd) is then zero; what stays is GJK's part.
+inline void apply_empty_patch(double wd, CrustContact& c) {
+  c.delta *= 1.0 - wd;
+  c.moments = PatchMoments{};
+  c.patch = true;
+  c.w_bed = wd;
+  if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
 }
 
 // Two box cores in contact c (GJK's: normal from B to A, overlap, point): the patch of
 // the face best aligned with the normal (A's face facing -n or B's face facing n).
 inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
-                          double rb, CrustContact& c) {
+                          double rb, CrustContact& c, const FaceSplit* split_a = nullptr,
+                          const FaceSplit* split_b = nullptr) {
   c.patch = true;
   const Vec3& n = c.normal;
   const Vec3 da = xa.rotation.transpose() * n, db = xb.rotation.transpose() * n;
@@ -287,20 +376,61 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   const int u = (k + 1) % 3, v = (k + 2) % 3;
   const Vec3 o = x.position + (s * h[k]) * x.rotation.col(k);
   Vec3 n_inc;
-  const std::array<Vec3, 4> corners =
-      ref_b ? incident_face(ha, xa, e, n_inc) : incident_face(hb, xb, e, n_inc);
-  PatchGeometry g;
-  if (!face_patch(o, x.rotation.col(u), x.rotation.col(v), e, h[u], h[v], true, corners, ra + rb,
-                  ref_b ? rb : ra, ref_b ? ra : rb, g))
-    return;
+  std::array<std::array<Vec3, 4>, 2> inc;
+  bool inc_split = false;
+  const int n_pieces = ref_b ? incident_face_pieces(ha, xa, e, split_a, n_inc, inc, inc_split)
+                             : incident_face_pieces(hb, xb, e, split_b, n_inc, inc, inc_split);
+  // The reference face, or the two strips of a split one.
+  const FaceSplit* ref_splits = ref_b ? split_b : split_a;
+  const FaceSplit* fs = ref_splits ? &ref_splits[2 * k + (s > 0.0 ? 1 : 0)] : nullptr;
+  const bool ref_split = fs && fs->along >= 0;
+  double rlo[2][2] = {{-h[u], -h[v]}, {-h[u], -h[v]}}, rup[2][2] = {{h[u], h[v]}, {h[u], h[v]}};
+  const int n_ref = ref_split ? 2 : 1;
+  if (ref_split) {
+    const int j = fs->along == u ? 0 : 1;
+    rup[0][j] = fs->lo;
+    rlo[1][j] = fs->hi;
+  }
   const double w_face = smoothstep01((align - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
-  apply_patch(g, w_face, w_face, e.cross(n_inc).norm(), c);
+  const double s_faces = e.cross(n_inc).norm();
+  const double wd = w_face * bed_weight(s_faces);
+  const bool need_area = wd > 0.0, need_p = w_face - wd > 0.0;
+  const double reach = ra + rb;
+  const Vec3 eu = x.rotation.col(u), ev = x.rotation.col(v);
+  PatchSums sums;
+  for (int r = 0; r < n_ref; ++r)
+    for (int i = 0; i < n_pieces; ++i)
+      face_patch_add(o, eu, ev, e, rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, inc[i], reach,
+                     need_area, need_p, sums);
+  // A split face's strips are beds with the stiffness per area of the whole face's: the
+  // mean is taken over the whole faces' overlap area, so a strip's force grows from zero
+  // as it comes under the other face, and a face over both pieces of a particle feels
+  // the union's bed, the shared band once.
+  double area_norm = 0.0;
+  bool whole_touches = false;
+  if (ref_split || inc_split) {
+    Vec3 n_whole;
+    const std::array<Vec3, 4> whole =
+        ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
+    PatchSums ws;
+    face_patch_add(o, eu, ev, e, -h[u], h[u], -h[v], h[v], true, whole, reach, false, false, ws);
+    area_norm = ws.area;
+    whole_touches = ws.reached && ws.area > 0.0;
+  }
+  PatchGeometry g;
+  if (!face_patch_finish(sums, o, eu, ev, e, reach, ref_b ? rb : ra, ref_b ? ra : rb, g, need_area,
+                         need_p, area_norm)) {
+    // Empty only because of the split: the touch is in the band the other piece holds.
+    if (whole_touches) apply_empty_patch(wd, c);
+    return;
+  }
+  apply_patch(g, w_face, w_face, s_faces, c);
 }
 
 // A box core (half extents h, pose x, crust r) in contact c with a plane (point q, unit
 // normal nrm out of the wall): the patch of the box's face facing the plane.
 inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& q, const Vec3& nrm,
-                            CrustContact& c) {
+                            CrustContact& c, const FaceSplit* split = nullptr) {
   c.patch = true;
   // Any in-plane orthonormal pair: the result does not depend on it. The origin is the
   // box centre's foot on the plane, so the moments are taken near the patch.
@@ -308,14 +438,35 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   const Vec3 eu = nrm.cross(t).normalized();
   const Vec3 ev = nrm.cross(eu);
   const Vec3 o = x.position - (x.position - q).dot(nrm) * nrm;
-  PatchGeometry g;
   Vec3 n_inc;
-  const std::array<Vec3, 4> corners = incident_face(h, x, nrm, n_inc);
-  if (!face_patch(o, eu, ev, nrm, 0.0, 0.0, false, corners, r, 0.0, r, g)) return;
+  std::array<std::array<Vec3, 4>, 2> inc;
+  bool inc_split = false;
+  const int n_pieces = incident_face_pieces(h, x, nrm, split, n_inc, inc, inc_split);
+  const double w_face =
+      smoothstep01((-nrm.dot(n_inc) - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
+  const double s_faces = nrm.cross(n_inc).norm();
+  const double wd = w_face * bed_weight(s_faces);
+  const bool need_area = wd > 0.0, need_p = w_face - wd > 0.0;
+  PatchSums sums;
+  for (int i = 0; i < n_pieces; ++i)
+    face_patch_add(o, eu, ev, nrm, 0.0, 0.0, 0.0, 0.0, false, inc[i], r, need_area, need_p, sums);
+  double area_norm = 0.0;  // as in box_box_patch
+  bool whole_touches = false;
+  if (inc_split) {
+    Vec3 n_whole;
+    const std::array<Vec3, 4> whole = incident_face(h, x, nrm, n_whole);
+    PatchSums ws;
+    face_patch_add(o, eu, ev, nrm, 0.0, 0.0, 0.0, 0.0, false, whole, r, false, false, ws);
+    area_norm = ws.area;
+    whole_touches = ws.reached && ws.area > 0.0;
+  }
+  PatchGeometry g;
+  if (!face_patch_finish(sums, o, eu, ev, nrm, r, 0.0, r, g, need_area, need_p, area_norm)) {
+    if (whole_touches) apply_empty_patch(wd, c);
+    return;
+  }
   // Against a plane the patch point holds at any tilt (the plane bounds nothing).
-  apply_patch(g, 1.0,
-              smoothstep01((-nrm.dot(n_inc) - kPatchCosNone) / (kPatchCosFull - kPatchCosNone)),
-              nrm.cross(n_inc).norm(), c);
+  apply_patch(g, 1.0, w_face, s_faces, c);
 }
 
 }  // namespace tangle

@@ -108,12 +108,16 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
       simplex = 0;
       return CrustContact{};
     }
-    const BoxSatResult s = box_sat(pa.half_extents, xa, pb.half_extents, xb, 0.0);
-    if (s.separated) {
-      axis = static_cast<std::int8_t>(s.axis);
-      ++st.sat_full;
-      simplex = 0;
-      return CrustContact{};
+    // A pair GJK resolved last step (it holds a simplex) is touching or nearly so: the
+    // 15-axis test would not reject it, so go straight to the warm GJK (the decision
+    // hangs on the cached state alone, which the checkpoint carries).
+    if (simplex == 0) {
+      const BoxSatResult s = box_sat(pa.half_extents, xa, pb.half_extents, xb, 0.0);
+      if (s.separated) {
+        axis = static_cast<std::int8_t>(s.axis);
+        ++st.sat_full;
+        return CrustContact{};
+      }
     }
     axis = -1;
   }
@@ -135,10 +139,19 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     ++st.fallback;
     c = ccd_crust_contact(pa.shape, xa, pb.shape, xb);
   }
+  // Two boxes that came apart go back to the separating-axis tests next step (a warm
+  // simplex would keep them on GJK for as long as their bounding spheres overlap), once
+  // their sharp boxes are certain to be apart: those lie within sqrt(3) crusts of the
+  // cores, so a core distance beyond sqrt(3) (r_a + r_b) guarantees a separating axis
+  // (nearer, the 15-axis test would fail and a cold GJK follow).
+  if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box && !g.intersecting &&
+      g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
+    simplex = 0;
   // Flat contacts of two boxes: the overlap patch, not GJK's witness (contact_patch.hpp).
   if (c.status == ContactStatus::Contact && pa.kind == PieceKind::Box && pb.kind == PieceKind::Box)
     box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
-                  pb.shape.crust, c);
+                  pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
+                  pb.has_face_split ? pb.face_split.data() : nullptr);
   return c;
 }
 
@@ -205,7 +218,8 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     c.delta = delta;
     c.point = s - 0.5 * (p.shape.crust + d) * w.normal;
     if (p.kind == PieceKind::Box)
-      box_plane_patch(p.shape.core_half_extents, x, p.shape.crust, w.point, w.normal, c);
+      box_plane_patch(p.shape.core_half_extents, x, p.shape.crust, w.point, w.normal, c,
+                      p.has_face_split ? p.face_split.data() : nullptr);
     return c;
   }
   if (wall_proximity(w, x.position).distance >= p.radius) return c;
@@ -218,7 +232,7 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
   }
   if (c.status == ContactStatus::Contact && p.kind == PieceKind::Box)
     box_box_patch(p.shape.core_half_extents, x, p.shape.crust, plate.core_half_extents, plate_pose,
-                  0.0, c);
+                  0.0, c, p.has_face_split ? p.face_split.data() : nullptr);
   return c;
 }
 

@@ -183,6 +183,45 @@ Piece polyhedron_piece(const std::vector<Vec3>& core_vertices, double crust) {
   return p;
 }
 
+namespace {
+// Faces of box cores that an earlier box piece's coplanar face covers in a band across
+// the whole face (FaceSplit): the centre square of a cross on its second arm's broad
+// faces. Works in piece j's frame, where piece i must be axis-aligned too.
+void find_face_splits(std::vector<Piece>& pieces) {
+  for (std::size_t j = 0; j < pieces.size(); ++j) {
+    Piece& pj = pieces[j];
+    if (pj.kind != PieceKind::Box) continue;
+    const Vec3 hj = pj.shape.core_half_extents;
+    const double tol = 1e-9 * hj.maxCoeff();
+    for (std::size_t i = 0; i < j; ++i) {
+      const Piece& pi = pieces[i];
+      if (pi.kind != PieceKind::Box) continue;
+      const Mat3 r = pj.rotation.transpose() * pi.rotation;
+      if (!is_signed_permutation(r.array().round().matrix()) ||
+          (r - r.array().round().matrix()).cwiseAbs().maxCoeff() > 1e-12)
+        continue;
+      const Vec3 c = pj.rotation.transpose() * (pi.position - pj.position);
+      const Vec3 hi = r.cwiseAbs() * pi.shape.core_half_extents;
+      for (int m = 0; m < 3; ++m)
+        for (int side = 0; side < 2; ++side) {
+          const double sg = side ? 1.0 : -1.0;
+          FaceSplit& f = pj.face_split[2 * m + side];
+          if (f.along >= 0 || std::abs(c[m] + sg * hi[m] - sg * hj[m]) > tol) continue;
+          for (int k = 1; k <= 2; ++k) {
+            const int a = (m + k) % 3, b = (m + 3 - k) % 3;
+            const bool full_width = c[b] - hi[b] <= -hj[b] + tol && c[b] + hi[b] >= hj[b] - tol;
+            const double lo = std::max(c[a] - hi[a], -hj[a]), up = std::min(c[a] + hi[a], hj[a]);
+            if (!full_width || !(lo < up) || (lo <= -hj[a] + tol && up >= hj[a] - tol)) continue;
+            f = FaceSplit{a, lo, up};
+            pj.has_face_split = true;
+            break;
+          }
+        }
+    }
+  }
+}
+}  // namespace
+
 ParticleType make_composite_type(const std::string& name, std::vector<Piece> pieces,
                                  double density) {
   if (pieces.empty()) throw std::invalid_argument("particle type '" + name + "' has no pieces");
@@ -270,6 +309,7 @@ ParticleType make_composite_type(const std::string& name, std::vector<Piece> pie
     p.rotation = frame.transpose() * p.rotation;
     t.bounding_radius = std::max(t.bounding_radius, p.position.norm() + piece_local_reach(p));
   }
+  find_face_splits(pieces);
   t.single_sphere = pieces.size() == 1 && pieces[0].kind == PieceKind::Sphere &&
                     pieces[0].position.norm() == 0.0;
   t.rotation_arm = t.single_sphere ? 0.0 : t.bounding_radius;

@@ -10,6 +10,7 @@
 // kMassGrid^3 grid over the overlap region only: for the cross turned by a hair,
 // within 0.1 % on volume and inertia (see the tests).
 #pragma once
+#include <array>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,10 @@ struct Piece {
   double radius = 0.0;                 // bounding radius of the piece about its origin [m]
   Vec3 half_extents = Vec3::Zero();    // Box: sharp half extents [m]
   double half_height = 0.0;            // Cylinder: sharp half height [m]
+  // Box: per face of the core (index 2 axis + (outward sign > 0)), the band another
+  // piece's coplanar face covers (make_composite_type finds them).
+  std::array<FaceSplit, 6> face_split{};
+  bool has_face_split = false;
 };
 
 struct ParticleType {

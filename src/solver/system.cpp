@@ -175,6 +175,7 @@ void System::rebuild() {
   piece_offset_[0] = 0;
   for (std::size_t i = 0; i < n; ++i)
     piece_offset_[i + 1] = piece_offset_[i] + static_cast<std::uint32_t>(types[store.type[i]].pieces.size());
+  piece_pose_.resize(piece_offset_[n]);
   grid_.find_pairs(store.x, radius_, skin_, candidates_);
   contacts.rebuild(store, types, walls, candidates_, skin_, carry_);
   // The carried history is needed only during the rebuild: ~200 B per sphere that
@@ -504,9 +505,9 @@ void System::generic_contacts(NarrowStats& st) {
     out.tb = wall ? Vec3::Zero() : Vec3(-(lb.cross(f)) - torque);
   };
 
-  // World poses of every piece, once per step (a pair loop would redo each a dozen times).
-  const std::size_t np_total = piece_offset_.empty() ? 0 : piece_offset_.back();
-  piece_pose_.resize(np_total);
+  // World poses of every piece, once per step (a pair loop would redo each a dozen times),
+  // into the array rebuild() sized: this runs on every thread, and a resize here was a
+  // data race (measured: 2 of 10 builds of a 10^6-cross packing came out different).
   const std::size_t n_all = store.size();
 #pragma omp for schedule(static)
   for (std::size_t i = 0; i < n_all; ++i) {
@@ -549,6 +550,12 @@ void System::generic_contacts(NarrowStats& st) {
         if (p1.pa == p2.pa) phi = shared_weight(b, tb, p1.pb, p2.pb, c1.point, c2.point);
         if (p1.pb == p2.pb) phi = std::max(phi, shared_weight(a, ta, p1.pa, p2.pa, c1.point, c2.point));
         phi *= smoothstep01((cosn - kMergeCosZero) / (kMergeCos - kMergeCosZero));
+        // A flat contact's bed already leaves out the band its piece shares with the
+        // other piece (FaceSplit, contact_patch.hpp): no duplicate to share with there.
+        // Sharing a bed by a weight of where its point lies made the forces
+        // non-conservative (measured: two crosses leaning face to face crept for ever
+        // at 1e-5 m/s in a poured column).
+        phi *= (1.0 - c1.w_bed) * (1.0 - c2.w_bed);
         copies[k - k0] += phi;
         copies[k2 - k0] += phi;
       }
@@ -594,7 +601,7 @@ void System::generic_contacts(NarrowStats& st) {
       for (std::uint32_t k = k0; k < k2; ++k) {
         CrustContact& c1 = cc[k - k0];
         if (c1.status != ContactStatus::Contact || cs.walls[k].wall != cs.walls[k2].wall ||
-            c1.normal.dot(c2.normal) < kMergeCos ||
+            c1.normal.dot(c2.normal) < kMergeCos || (c1.w_bed == 1.0 && c2.w_bed == 1.0) ||
             !wall_feature_shared(i, t, r, cs.walls[k].piece, cs.walls[k2].piece, c1, c2))
           continue;
         if (cs.wall_active[k2] && !cs.wall_active[k]) std::swap(c1, c2), std::swap(cs.wall_active[k], cs.wall_active[k2]), std::swap(cs.wall_hist[k], cs.wall_hist[k2]);

@@ -80,9 +80,25 @@ TEST(Cross, SharedCentrePushesOnce) {
   const ParticleType box = make_composite_type("box", {small}, 2500.0);
   const double fb_cross = force_on_probe(box, 0.5e-3, delta, cross, &n_cross);
   const double fb_arm = force_on_probe(box, 0.5e-3, delta, arm, &n_arm);
-  EXPECT_EQ(n_cross, 2u);
+  // A flat contact is a patch, and the second arm's broad faces leave out the centre
+  // square the first arm's faces hold (FaceSplit): the box touches the first arm only.
+  EXPECT_EQ(n_cross, 1u);
   EXPECT_NEAR(fb_cross, fb_arm, 1e-9 * fb_arm);
   EXPECT_NEAR(fb_arm, 4.5e5 * delta, 1e-6 * 4.5e5 * delta);
+}
+
+TEST(Cross, CrossLyingOnACrossInRegisterIsTwoBedsOfItsArms) {
+  // One cross flat on another with the same heading, sunk by delta. The first arms lie
+  // on each other: a bed of k_n delta (its mean overlap). The second arms' broad faces
+  // leave the centre square to the first arms (FaceSplit), so theirs is the bed of the
+  // two strips, with the whole face's stiffness per area: k_n delta 25.0 / 26.8 (core
+  // faces 26.8 x 1.8 mm, centre 1.8 mm). The crossing arm pairs meet only on the
+  // centre square's edges and carry nothing. The union's bed, the centre once.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const double delta = 2e-6;
+  std::size_t n = 0;
+  const double f = force_on_probe(cross, 0.0015, delta, cross, &n);
+  EXPECT_NEAR(f, 4.5e5 * delta * (1.0 + 25.0 / 26.8), 1e-6 * 4.5e5 * delta);
 }
 
 TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <string>
 
 #include "io/case_file.hpp"
 #include "solver/dam_break.hpp"
@@ -92,24 +93,26 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
 }
 
 // The issue's column: crosses poured at random places and orientations into a
-// 5 x 5 cm box (Table I, with memory) settle to rest, and stay there. Measured with
-// the case below: 30 crosses reach a mean speed of 1e-9 m/s after 0.41 to 0.47 s
-// (seeds 1-3), 60 crosses after 0.54 to 1.28 s, and a 60-cross column stepped on to
-// 2.7 s stays at ~5e-13 m/s (the round-off floor). Before the patch contacts
-// (contact_patch.hpp) and the continuous merge such columns crept at 5e-5 to
-// 1e-4 m/s. The bound is the issue's, 1e-8 m/s, on the mean and (ten times it) on
-// the fastest cross, checked every 1000 steps over 0.05 s after rest was reached, so
-// a pile that only passes through a quiet moment fails.
-TEST(CrossSettling, PouredColumnOfThirtyCrossesComesToRestAndStays) {
+// 5 x 5 cm box (Table I, with memory) settle to rest, and stay there, for each of three
+// seeds (a single seed passed or failed on round-off: before the split faces of
+// contact_patch.hpp, 3 of 6 seeds still crept at 1e-6 to 1e-5 m/s after 1.5 s, two
+// crosses leaning face to face on each other). Measured with this case: rest
+// (1e-9 m/s) after 0.30 to 0.88 s for seeds 1-6. The bound is the issue's, 1e-8 m/s,
+// on the mean and (ten times it) on the fastest cross, checked every 1000 steps over
+// 0.05 s after rest was reached and 0.05 s of grace, so a pile that only passes through
+// a quiet moment fails. (A settled 60-cross column stepped on for 1.4 s after rest stays at 5e-13 m/s,
+// the round-off floor.)
+class PouredColumn : public ::testing::TestWithParam<int> {};
+
+TEST_P(PouredColumn, ThirtyCrossesComeToRestAndStay) {
   omp_set_num_threads(2);
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / "tangle_cross_column";
+  const fs::path dir =
+      fs::temp_directory_path() / ("tangle_cross_column_" + std::to_string(GetParam()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path file = dir / "column.toml";
-  std::ofstream(file) << R"([simulation]
-dt = 2.5e-6
-seed = 2
+  std::ofstream(file) << "[simulation]\ndt = 2.5e-6\nseed = " << GetParam() << R"(
 
 [[particles]]
 name = "cross"
@@ -161,6 +164,11 @@ t_max = 1.5
   System sys;
   RunState run;
   load_checkpoint_system(s.checkpoint, sys, run);
+  // The rest check sees the mean speed once: a last rocking mode that is still decaying
+  // (seed 3: its peaks fall from 1e-8 to 1e-10 m/s in 0.05 s) may pass below 1e-9 for a
+  // moment. So 0.05 s of grace, then 0.05 s in which the pile must stay at rest.
+  const double t_grace = sys.time + 0.05;
+  while (sys.time < t_grace) sys.step();
   const double t_end = sys.time + 0.05;
   double worst_mean = 0.0, worst_max = 0.0;
   std::size_t contacts = 0;
@@ -171,14 +179,15 @@ t_max = 1.5
     worst_max = std::max(worst_max, d.max_speed);
     contacts = d.contacts + d.wall_contacts;
   }
-  std::printf("30 poured crosses: rest (1e-9 m/s) at t = %.3f s; then over 0.05 s mean speed "
-              "<= %.2e m/s, fastest <= %.2e m/s, %zu contacts\n",
-              s.settle_time, worst_mean, worst_max, contacts);
+  std::printf("seed %d, 30 poured crosses: rest (1e-9 m/s) at t = %.3f s; then over 0.05 s mean "
+              "speed <= %.2e m/s, fastest <= %.2e m/s, %zu contacts (after 0.05 s of grace)\n",
+              GetParam(), s.settle_time, worst_mean, worst_max, contacts);
   EXPECT_LT(worst_mean, 1e-8);
   EXPECT_LT(worst_max, 1e-7);
   EXPECT_GE(contacts, 30u);  // a pile, not crosses lying apart on the floor
   fs::remove_all(dir);
 }
 
+INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(1, 2, 3));
 }  // namespace
 }  // namespace tangle

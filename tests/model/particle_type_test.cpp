@@ -44,6 +44,33 @@ TEST(ParticleType, CrossOfThePaper) {
   EXPECT_EQ(t.pieces.size(), 2u);
 }
 
+TEST(ParticleType, CrossSecondArmLeavesTheCentreSquareToTheFirst) {
+  // The broad faces of the two arms are coplanar and share the 2 x 2 mm centre: the
+  // second arm's broad faces count as the two strips beside it (FaceSplit), in core
+  // coordinates (the first arm's core is 0.9 mm wide with the 0.1 mm crust).
+  const ParticleType t = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  EXPECT_FALSE(t.pieces[0].has_face_split);
+  for (const FaceSplit& f : t.pieces[0].face_split) EXPECT_EQ(f.along, -1);
+  const Piece& b = t.pieces[1];
+  ASSERT_TRUE(b.has_face_split);
+  for (int face = 0; face < 6; ++face) {
+    const FaceSplit& f = b.face_split[face];
+    if (face / 2 != 2) {  // ends and long sides: whole
+      EXPECT_EQ(f.along, -1) << face;
+      continue;
+    }
+    EXPECT_EQ(f.along, 0) << face;  // along the second arm's own length
+    EXPECT_NEAR(f.lo, -0.9e-3, 1e-15) << face;
+    EXPECT_NEAR(f.hi, 0.9e-3, 1e-15) << face;
+  }
+  // A thicker first arm: the faces are no longer coplanar, nothing is split.
+  Piece a = box_piece(Vec3(13.5e-3, 1e-3, 2e-3), 1e-4);
+  Piece c = box_piece(Vec3(13.5e-3, 1e-3, 1.5e-3), 1e-4);
+  c.rotation = Eigen::AngleAxisd(0.5 * kPi, Vec3::UnitZ()).toRotationMatrix().array().round().matrix();
+  const ParticleType u = make_composite_type("uneven", {a, c}, 770.0);
+  EXPECT_FALSE(u.pieces[1].has_face_split);
+}
+
 TEST(ParticleType, OffCentreCompositeMovesToPrincipalFrame) {
   // A sphere and a box side by side, the box turned: no closed form, the grid.
   Piece s = sphere_piece(1e-3);
