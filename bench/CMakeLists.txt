@@ -37,3 +37,13 @@ if(TANGLE_BUILD_TESTS)
             ${CMAKE_CURRENT_BINARY_DIR}/scaling_quick.csv -o ${CMAKE_CURRENT_BINARY_DIR}/scaling_quick.png)
   set_tests_properties(bench.plot_scaling PROPERTIES FIXTURES_REQUIRED scaling_csv)
 endif()
+
+# checkpoint write and read-back at 10^6 (issue 5: under 5 s each), with the phases
+add_executable(checkpoint_bench checkpoint_bench.cpp)
+target_link_libraries(checkpoint_bench PRIVATE tangle_bench_packings)
+if(TANGLE_BUILD_TESTS)
+  # 10^4 barely relaxed crosses and spheres; fails (exit status 1) when the read-back differs
+  add_test(NAME bench.checkpoint_quick
+    COMMAND checkpoint_bench --quick --dir ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_quick)
+  set_tests_properties(bench.checkpoint_quick PROPERTIES FAIL_REGULAR_EXPRESSION "DIFFERS")
+endif()

@@ -25,6 +25,11 @@ static_assert(sizeof(SimParams) == 8 + 24 + 8 + 8 + 8, "SimParams changed: updat
 
 namespace {
 
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
 std::string build_string() {
   return fmt::format("tangle (built {} {}, {} {}, HDF5 {}.{}.{})", __DATE__, __TIME__,
 #if defined(__clang__)
@@ -309,10 +314,14 @@ std::vector<std::pair<std::uint64_t, fs::path>> checkpoint_files(const fs::path&
 }  // namespace
 
 void write_checkpoint(const fs::path& path, const System& sys, const RunState& run,
-                      const std::string& case_path, const std::string& case_text) {
+                      const std::string& case_path, const std::string& case_text,
+                      CheckpointTimes* times) {
   const fs::path tmp = fs::path(path.string() + ".tmp");
+  CheckpointTimes tm;
+  const Clock::time_point t0 = Clock::now();
   try {
     const std::vector<KeyedHistory> hist = sys.history();
+    tm.gather = seconds_since(t0);
     const ParticleStore& st = sys.store;
     const std::size_t n = st.size();
     {
@@ -405,12 +414,16 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
       f.flush();
       f.close();
     }
+    tm.hdf5 = seconds_since(t0) - tm.gather;
     fsync_path(tmp, false);
     std::error_code ec;
     fs::rename(tmp, path, ec);
     if (ec) bad(path, fmt::format("cannot rename {} into place: {}", tmp.string(), ec.message()));
     const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
     fsync_path(dir, true);
+    tm.total = seconds_since(t0);
+    tm.fsync = tm.total - tm.gather - tm.hdf5;
+    if (times) *times = tm;
   } catch (const H5Error& e) {
     std::error_code ec;
     fs::remove(tmp, ec);
@@ -431,8 +444,11 @@ CheckpointInfo read_checkpoint_info(const fs::path& path) {
   }
 }
 
-std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, RunState& run) {
+std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, RunState& run,
+                                          CheckpointTimes* times) {
+  const Clock::time_point t0 = Clock::now();
   Loaded L = load(path);
+  const double t_load = seconds_since(t0);
   // Against the System built from the case: types, walls, pieces.
   if (L.walls.size() != sys.walls.size())
     bad(path, fmt::format("{} walls in the checkpoint, {} in the case", L.walls.size(), sys.walls.size()));
@@ -468,6 +484,12 @@ std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, Run
   // The lists refer to the old store's indices: prepare() rebuilds them from the carry.
   sys.contacts = ContactSet{};
   run = std::move(L.run);
+  if (times) {
+    *times = CheckpointTimes{};
+    times->total = seconds_since(t0);
+    times->hdf5 = t_load;
+    times->check = times->total - t_load;
+  }
   return std::move(L.history);
 }
 

@@ -33,10 +33,23 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Wall-clock seconds of the phases of one write_checkpoint or read_checkpoint, for
+// bench/checkpoint_bench.cpp.
+struct CheckpointTimes {
+  double gather = 0;  // write: the contact history and the arrays to write, in memory
+  double hdf5 = 0;    // write: datasets written and the file closed (checksums included)
+                      // read: the file opened and every dataset read (checksums verified)
+  double fsync = 0;   // write: fsync of the file, rename, fsync of the directory
+  double check = 0;   // read: conversions, the checks against the file and the case
+  double total = 0;
+};
+
 // Writes path atomically: path.tmp, flushed, closed and fsync'ed, renamed over path,
-// then the directory fsync'ed. Throws CheckpointError (the .tmp is removed).
+// then the directory fsync'ed. Throws CheckpointError (the .tmp is removed). With
+// times, the phases' durations are stored there.
 void write_checkpoint(const std::filesystem::path& path, const System& sys, const RunState& run,
-                      const std::string& case_path, const std::string& case_text);
+                      const std::string& case_path, const std::string& case_text,
+                      CheckpointTimes* times = nullptr);
 
 struct CheckpointInfo {
   std::int64_t version = 0;
@@ -63,7 +76,7 @@ CheckpointInfo read_checkpoint_info(const std::filesystem::path& path);
 // is read and validated into temporaries first: on a CheckpointError sys and run are
 // unchanged.
 std::vector<KeyedHistory> read_checkpoint(const std::filesystem::path& path, System& sys,
-                                          RunState& run);
+                                          RunState& run, CheckpointTimes* times = nullptr);
 
 // The newest (highest-numbered) dir/ckpt_*.h5 that opens and validates completely
 // (read into a scratch copy of nothing: datasets are read and checked); *.tmp and
