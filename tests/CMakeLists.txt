@@ -38,6 +38,7 @@ tangle_test(contact_network_test solver/contact_network_test.cpp)
 tangle_test(case_file_test io/case_file_test.cpp)
 tangle_test(snapshot_test io/snapshot_test.cpp)
 tangle_test(checkpoint_test io/checkpoint_test.cpp)
+tangle_test(h5_test io/h5_test.cpp)
 
 # The command line itself: `tangle params` reproduces Table II of the paper.
 add_test(NAME app.params_table2

@@ -1,7 +1,9 @@
 #include "io/h5.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <hdf5.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cstring>
@@ -160,7 +162,69 @@ bool read_string_value(hid_t stored, hid_t space, ReadFn&& read_fn, std::string&
   return true;
 }
 
+// The inner loop of H5_checksum_fletcher32 over t words (sum1 += w; sum2 += sum1, t
+// times) in closed form: sum2 += t sum1 + sum_j (t - j) w_j, sum1 += sum_j w_j. Both are
+// uint32 sums, so they wrap exactly where HDF5's do; the loop vectorizes.
+template <std::size_t T>
+inline void fletcher_block(const std::uint8_t* data, std::size_t t, std::uint32_t& sum1,
+                           std::uint32_t& sum2) {
+  if constexpr (T != 0) t = T;
+  std::uint32_t b1 = 0, b2 = 0;
+  for (std::size_t j = 0; j < t; ++j) {
+    const std::uint32_t w = (std::uint32_t{data[2 * j]} << 8) | data[2 * j + 1];
+    b1 += w;
+    b2 += static_cast<std::uint32_t>(t - j) * w;
+  }
+  sum2 += static_cast<std::uint32_t>(t) * sum1 + b2;
+  sum1 += b1;
+}
+
+constexpr std::size_t kFletcherLen = 4;  // bytes of the checksum after a chunk's data
+
+std::uint32_t le32(const std::uint8_t* p) {
+  return std::uint32_t{p[0]} | std::uint32_t{p[1]} << 8 | std::uint32_t{p[2]} << 16 |
+         std::uint32_t{p[3]} << 24;
+}
+
+bool fletcher_matches(std::uint32_t stored, std::uint32_t computed) {
+  const std::uint32_t reversed = ((computed & 0x00ff00ffu) << 8) | ((computed >> 8) & 0x00ff00ffu);
+  return stored == computed || stored == reversed;
+}
+
+hsize_t row_bytes(Elem e, const std::vector<hsize_t>& d) {
+  hsize_t row = elem_size(e);
+  for (std::size_t k = 1; k < d.size(); ++k) row *= d[k];
+  return row;
+}
+
 }  // namespace
+
+std::uint32_t fletcher32(const void* p, std::size_t bytes) {
+  const auto* data = static_cast<const std::uint8_t*>(p);
+  std::size_t words = bytes / 2;
+  std::uint32_t sum1 = 0, sum2 = 0;
+  // 360: HDF5's block of words between two folds (the most that cannot overflow sum1).
+  for (; words >= 360; words -= 360, data += 720) {
+    fletcher_block<360>(data, 360, sum1, sum2);
+    sum1 = (sum1 & 0xffff) + (sum1 >> 16);
+    sum2 = (sum2 & 0xffff) + (sum2 >> 16);
+  }
+  if (words > 0) {
+    fletcher_block<0>(data, words, sum1, sum2);
+    data += 2 * words;
+    sum1 = (sum1 & 0xffff) + (sum1 >> 16);
+    sum2 = (sum2 & 0xffff) + (sum2 >> 16);
+  }
+  if (bytes % 2) {
+    sum1 += std::uint32_t{*data} << 8;
+    sum2 += sum1;
+    sum1 = (sum1 & 0xffff) + (sum1 >> 16);
+    sum2 = (sum2 & 0xffff) + (sum2 >> 16);
+  }
+  sum1 = (sum1 & 0xffff) + (sum1 >> 16);
+  sum2 = (sum2 & 0xffff) + (sum2 >> 16);
+  return (sum2 << 16) | sum1;
+}
 
 Id& Id::operator=(Id&& o) noexcept {
   if (this != &o) {
@@ -349,54 +413,263 @@ std::string Group::attr_string(const std::string& name) const {
 
 // ---- datasets ----
 
+namespace {
+
+// How write lays out a checksummed dataset: chunks of chunk_rows whole rows along the
+// first dimension, each stored as its chunk_bytes() of data (the last one padded with
+// zeros, HDF5's fill value) and their Fletcher32, as H5Z_filter_fletcher32 stores them.
+struct ChunkLayout {
+  std::size_t rows = 0;        // extent of the first dimension
+  std::size_t row = 0;         // bytes of a row
+  std::size_t chunk_rows = 0;
+  std::size_t chunk_bytes() const { return chunk_rows * row; }
+  std::size_t chunks() const { return (rows + chunk_rows - 1) / chunk_rows; }
+  std::size_t rows_of(std::size_t k) const { return std::min(chunk_rows, rows - k * chunk_rows); }
+};
+
+// Equal chunks of whole rows, none above `target` bytes (but at least one row): the
+// padding of the last one stays below one row per chunk.
+ChunkLayout plan_chunks(std::size_t rows, std::size_t row, std::size_t target) {
+  const std::size_t most = std::max<std::size_t>(target / row, 1);  // rows of a chunk at most
+  const std::size_t chunks = (rows + most - 1) / most;
+  return {rows, row, (rows + chunks - 1) / chunks};
+}
+
+// The layout of dataset ds when it is one that read_chunks can read: chunked in whole
+// rows, Fletcher32 its only filter, stored in the memory type e.
+bool checksummed_layout(hid_t ds, hid_t stored, Elem e, const std::vector<hsize_t>& d, ChunkLayout& out) {
+  if (H5Tequal(stored, native(e)) <= 0) return false;
+  Id dcpl(H5Dget_create_plist(ds));
+  if (dcpl.get() < 0 || H5Pget_layout(dcpl.get()) != H5D_CHUNKED || H5Pget_nfilters(dcpl.get()) != 1)
+    return false;
+  unsigned flags = 0, config = 0;
+  std::size_t nvalues = 0;
+  if (H5Pget_filter2(dcpl.get(), 0, &flags, &nvalues, nullptr, 0, nullptr, &config) != H5Z_FILTER_FLETCHER32)
+    return false;
+  std::vector<hsize_t> chunk(d.size());
+  if (d.empty() || H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) != static_cast<int>(d.size()))
+    return false;
+  for (std::size_t k = 1; k < d.size(); ++k)
+    if (chunk[k] != d[k]) return false;
+  out = {static_cast<std::size_t>(d[0]), static_cast<std::size_t>(row_bytes(e, d)),
+         static_cast<std::size_t>(chunk[0])};
+  return out.chunk_rows > 0;
+}
+
+// Chunks handled per batch: filled or checked by the threads, then written or read by
+// this one.
+std::size_t chunk_batch() { return static_cast<std::size_t>(std::max(4, 2 * omp_get_max_threads())); }
+
+using RowsCall = void (*)(void*, std::uint64_t, std::uint64_t, void*);
+
+void write_chunks(const Group& g, const std::string& name, hid_t ds, const ChunkLayout& L,
+                  std::vector<std::uint8_t>& scratch, void* self, RowsCall fill) {
+  const std::size_t cb = L.chunk_bytes(), stride = cb + kFletcherLen;
+  const std::size_t chunks = L.chunks(), batch = chunk_batch();
+  scratch.resize(std::max(scratch.size(), std::min(batch, chunks) * stride));
+  std::vector<hsize_t> offset(H5Sget_simple_extent_ndims(Id(H5Dget_space(ds)).get()), 0);
+  for (std::size_t first = 0; first < chunks; first += batch) {
+    const std::size_t nb = std::min(batch, chunks - first);
+#pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
+    for (std::size_t j = 0; j < nb; ++j) {
+      const std::size_t k = first + j, rows = L.rows_of(k);
+      std::uint8_t* b = scratch.data() + j * stride;
+      fill(self, k * L.chunk_rows, rows, b);
+      if (rows < L.chunk_rows) std::memset(b + rows * L.row, 0, cb - rows * L.row);
+      const std::uint32_t sum = fletcher32(b, cb);
+      for (std::size_t i = 0; i < kFletcherLen; ++i) b[cb + i] = static_cast<std::uint8_t>(sum >> (8 * i));
+    }
+    for (std::size_t j = 0; j < nb; ++j) {
+      offset[0] = (first + j) * L.chunk_rows;
+      if (H5Dwrite_chunk(ds, H5P_DEFAULT, 0, offset.data(), stride, scratch.data() + j * stride) < 0)
+        g.fail(name, fmt::format("cannot write chunk {} of the dataset", first + j));
+    }
+  }
+}
+
+void read_chunks(const Group& g, const std::string& name, hid_t ds, const ChunkLayout& L,
+                 std::vector<std::uint8_t>& scratch, void* self, RowsCall take) {
+  const std::size_t cb = L.chunk_bytes(), stride = cb + kFletcherLen;
+  const std::size_t chunks = L.chunks(), batch = chunk_batch();
+  scratch.resize(std::max(scratch.size(), std::min(batch, chunks) * stride));
+  std::vector<hsize_t> offset(H5Sget_simple_extent_ndims(Id(H5Dget_space(ds)).get()), 0);
+  for (std::size_t first = 0; first < chunks; first += batch) {
+    const std::size_t nb = std::min(batch, chunks - first);
+    for (std::size_t j = 0; j < nb; ++j) {
+      const std::size_t k = first + j;
+      offset[0] = k * L.chunk_rows;
+      hsize_t size = 0;
+      if (H5Dget_chunk_storage_size(ds, offset.data(), &size) < 0)
+        g.fail(name, fmt::format("cannot find chunk {} of the dataset (corrupted?)", k));
+      if (size != stride)
+        g.fail(name, fmt::format("chunk {} has {} bytes stored, expected {} (corrupted?)", k, size, stride));
+      std::uint32_t mask = 0;
+      if (H5Dread_chunk(ds, H5P_DEFAULT, offset.data(), &mask, scratch.data() + j * stride) < 0)
+        g.fail(name, fmt::format("cannot read chunk {} of the dataset (corrupted?)", k));
+      if (mask != 0) g.fail(name, fmt::format("chunk {} was stored without its Fletcher32 checksum", k));
+    }
+    std::size_t bad = chunks;
+#pragma omp parallel for schedule(dynamic, 1) reduction(min : bad) if (nb > 1)
+    for (std::size_t j = 0; j < nb; ++j) {
+      const std::size_t k = first + j;
+      const std::uint8_t* b = scratch.data() + j * stride;
+      if (fletcher_matches(le32(b + cb), fletcher32(b, cb)))
+        take(self, k * L.chunk_rows, L.rows_of(k), const_cast<std::uint8_t*>(b));
+      else
+        bad = std::min(bad, k);
+    }
+    if (bad < chunks)
+      g.fail(name, fmt::format("cannot read the dataset (corrupted?): data error detected by "
+                               "Fletcher32 checksum in chunk {} of {}", bad, chunks));
+  }
+}
+
+}  // namespace
+
+Id Group::create_dataset(const std::string& name, Elem e, const std::vector<hsize_t>& d,
+                         std::size_t* chunk_rows) const {
+  std::uint64_t total = 1;
+  for (hsize_t x : d) total *= x;
+  Id space(H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr));
+  Id dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  *chunk_rows = 0;
+  if (ctx_->options.checksum && total > 0) {
+    const ChunkLayout L = plan_chunks(d[0], row_bytes(e, d), ctx_->options.chunk_bytes);
+    std::vector<hsize_t> chunk = d;
+    chunk[0] = L.chunk_rows;
+    if (H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) < 0 ||
+        H5Pset_fletcher32(dcpl.get()) < 0)
+      fail(name, "cannot set up the checksummed layout");
+    *chunk_rows = L.chunk_rows;
+  }
+  if (H5Lexists(id(), name.c_str(), H5P_DEFAULT) > 0) fail(name, "dataset exists already");
+  H5Eclear2(H5E_DEFAULT);
+  Id ds(H5Dcreate2(id(), name.c_str(), native(e), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
+  if (ds.get() < 0) fail(name, "cannot create the dataset");
+  return ds;
+}
+
+void Group::start_writeback() const {
+  Id file(H5Iget_file_id(id()));
+  void* handle = nullptr;
+  if (file.get() >= 0 && H5Fget_vfd_handle(file.get(), H5P_DEFAULT, &handle) >= 0 && handle)
+    ::sync_file_range(*static_cast<int*>(handle), 0, 0, SYNC_FILE_RANGE_WRITE);  // a hint: errors ignored
+  H5Eclear2(H5E_DEFAULT);
+}
+
 void Group::write_raw(const std::string& name, Elem e, const void* data, std::size_t count,
                       const Dims& dims) const {
   std::uint64_t total = 1;
   for (std::uint64_t d : dims) total *= d;
   if (dims.empty() || total != count)
     fail(name, fmt::format("{} values do not fill the shape {}", count, dims_text(dims)));
-  std::vector<hsize_t> d(dims.begin(), dims.end());
-  Id space(H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr));
-  Id dcpl(H5Pcreate(H5P_DATASET_CREATE));
-  if (ctx_->options.checksum && total > 0) {
-    // Chunks of about 1 MiB along the first dimension, whole rows.
-    std::uint64_t row = elem_size(e);
-    for (std::size_t k = 1; k < d.size(); ++k) row *= d[k];
-    std::vector<hsize_t> chunk = d;
-    chunk[0] = std::clamp<hsize_t>((1u << 20) / std::max<std::uint64_t>(row, 1), 1, d[0]);
-    if (H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) < 0 ||
-        H5Pset_fletcher32(dcpl.get()) < 0)
-      fail(name, "cannot set up the checksummed layout");
+  const std::vector<hsize_t> d(dims.begin(), dims.end());
+  std::size_t chunk_rows = 0;
+  Id ds = create_dataset(name, e, d, &chunk_rows);
+  if (total == 0) return;
+  if (chunk_rows == 0) {
+    if (H5Dwrite(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+      fail(name, "cannot write the dataset");
+    return;
   }
-  if (H5Lexists(id(), name.c_str(), H5P_DEFAULT) > 0) fail(name, "dataset exists already");
-  H5Eclear2(H5E_DEFAULT);
-  Id ds(H5Dcreate2(id(), name.c_str(), native(e), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
-  if (ds.get() < 0) fail(name, "cannot create the dataset");
-  if (total > 0 && H5Dwrite(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
-    fail(name, "cannot write the dataset");
+  const ChunkLayout L{static_cast<std::size_t>(d[0]), static_cast<std::size_t>(row_bytes(e, d)), chunk_rows};
+  struct Src {
+    const std::uint8_t* p;
+    std::size_t row;
+  } src{static_cast<const std::uint8_t*>(data), L.row};
+  write_chunks(*this, name, ds.get(), L, ctx_->scratch, &src, [](void* s, std::uint64_t first, std::uint64_t rows, void* out) {
+    const Src& c = *static_cast<const Src*>(s);
+    std::memcpy(out, c.p + first * c.row, rows * c.row);
+  });
+  if (ctx_->options.early_writeback) start_writeback();
 }
 
-void Group::read_raw_impl(const std::string& name, Elem e, const Dims* expected, Dims* dims_out,
-                          AllocFn alloc) const {
+void Group::write_rows_impl(const std::string& name, Elem e, const Dims& dims, RowsFn fill) const {
+  if (dims.empty()) fail(name, "a dataset written by rows needs a shape");
+  const std::vector<hsize_t> d(dims.begin(), dims.end());
+  std::size_t chunk_rows = 0;
+  Id ds = create_dataset(name, e, d, &chunk_rows);
+  std::uint64_t total = 1;
+  for (hsize_t x : d) total *= x;
+  if (total == 0) return;
+  if (chunk_rows == 0) {
+    std::vector<std::uint8_t> all(static_cast<std::size_t>(total * elem_size(e)));
+    fill.call(fill.self, 0, d[0], all.data());
+    if (H5Dwrite(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0)
+      fail(name, "cannot write the dataset");
+    return;
+  }
+  const ChunkLayout L{static_cast<std::size_t>(d[0]), static_cast<std::size_t>(row_bytes(e, d)), chunk_rows};
+  write_chunks(*this, name, ds.get(), L, ctx_->scratch, fill.self, fill.call);
+  if (ctx_->options.early_writeback) start_writeback();
+}
+
+Id Group::open_dataset(const std::string& name, Elem e, const Dims* expected, Dims& d, Id& type) const {
   if (!exists(name)) fail(name, "missing dataset");
   Id ds(H5Dopen2(id(), name.c_str(), H5P_DEFAULT));
   if (ds.get() < 0) fail(name, "cannot open the dataset");
-  Id type(H5Dget_type(ds.get()));
+  type = Id(H5Dget_type(ds.get()));
   Id space(H5Dget_space(ds.get()));
   if (!readable_as(type.get(), e))
     fail(name, fmt::format("dataset is {}, expected {}", type_name(type.get()), elem_name(e)));
-  const Dims d = space_dims(space.get());
+  d = space_dims(space.get());
   if (expected) {
     bool ok = expected->size() == d.size();
     for (std::size_t k = 0; ok && k < d.size(); ++k) ok = (*expected)[k] == kAny || (*expected)[k] == d[k];
     if (!ok) fail(name, fmt::format("shape {}, expected {}", dims_text(d), dims_text(*expected)));
   }
+  return ds;
+}
+
+void Group::read_raw_impl(const std::string& name, Elem e, const Dims* expected, Dims* dims_out,
+                          AllocFn alloc) const {
+  Dims d;
+  Id type;
+  Id ds = open_dataset(name, e, expected, d, type);
   std::uint64_t total = 1;
   for (std::uint64_t x : d) total *= x;
   void* buf = alloc.call(alloc.self, static_cast<std::size_t>(total));
-  if (total > 0 && H5Dread(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0)
-    fail(name, "cannot read the dataset (corrupted?)");
+  if (total > 0) {
+    const std::vector<hsize_t> hd(d.begin(), d.end());
+    ChunkLayout L;
+    if (checksummed_layout(ds.get(), type.get(), e, hd, L)) {
+      struct Dst {
+        std::uint8_t* p;
+        std::size_t row;
+      } dst{static_cast<std::uint8_t*>(buf), L.row};
+      read_chunks(*this, name, ds.get(), L, ctx_->scratch, &dst, [](void* s, std::uint64_t first, std::uint64_t rows, void* in) {
+        const Dst& c = *static_cast<const Dst*>(s);
+        std::memcpy(c.p + first * c.row, in, rows * c.row);
+      });
+    } else {
+      H5Eclear2(H5E_DEFAULT);
+      if (H5Dread(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0)
+        fail(name, "cannot read the dataset (corrupted?)");
+    }
+  }
   if (dims_out) *dims_out = d;
+}
+
+void Group::read_rows_impl(const std::string& name, Elem e, const Dims& expected, RowsFn take) const {
+  for (std::uint64_t x : expected)
+    if (x == kAny) fail(name, "read_rows needs the whole shape");
+  Dims d;
+  Id type;
+  Id ds = open_dataset(name, e, &expected, d, type);
+  std::uint64_t total = 1;
+  for (std::uint64_t x : d) total *= x;
+  if (total == 0) return;
+  const std::vector<hsize_t> hd(d.begin(), d.end());
+  ChunkLayout L;
+  if (checksummed_layout(ds.get(), type.get(), e, hd, L)) {
+    read_chunks(*this, name, ds.get(), L, ctx_->scratch, take.self, take.call);
+    return;
+  }
+  H5Eclear2(H5E_DEFAULT);
+  std::vector<std::uint8_t> all(static_cast<std::size_t>(total * elem_size(e)));
+  if (H5Dread(ds.get(), native(e), H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0)
+    fail(name, "cannot read the dataset (corrupted?)");
+  take.call(take.self, 0, d[0], all.data());
 }
 
 Dims Group::shape(const std::string& name) const {
@@ -451,7 +724,7 @@ File File::create(const std::filesystem::path& path, FileOptions options) {
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_LATEST);
   const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   if (f < 0) throw_error(path.string(), "", "cannot create the file");
-  return File(std::make_shared<const Ctx>(Ctx{path.string(), options}), std::make_shared<Id>(f));
+  return File(std::make_shared<const Ctx>(Ctx{path.string(), options, {}}), std::make_shared<Id>(f));
 }
 
 File File::open(const std::filesystem::path& path, bool writable) {
@@ -467,7 +740,7 @@ File File::open(const std::filesystem::path& path, bool writable) {
   }
   const hid_t f = H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, H5P_DEFAULT);
   if (f < 0) throw_error(path.string(), "", "cannot open the file (truncated or damaged?)");
-  return File(std::make_shared<const Ctx>(Ctx{path.string(), {}}), std::make_shared<Id>(f));
+  return File(std::make_shared<const Ctx>(Ctx{path.string(), {}, {}}), std::make_shared<Id>(f));
 }
 
 void File::flush() const {

@@ -33,8 +33,13 @@
 // With FileOptions::checksum, every non-empty dataset written through the file is
 // chunked and carries HDF5's Fletcher32 checksum, so a corrupted byte of its data
 // makes the read fail (metadata has its own checksums in the 1.8 file format, which
-// every file uses). Not thread-safe (neither is the serial HDF5 library): use one
-// thread for I/O.
+// every file uses). Such datasets are written and read chunk by chunk past HDF5's
+// filter pipeline (H5Dwrite_chunk, H5Dread_chunk) with the checksums computed here by
+// OpenMP threads: the file is the one HDF5's filter would write, and HDF5 (h5py,
+// h5dump) reads and verifies it as usual. Reading a dataset that needs a type
+// conversion, or that has other filters, goes through H5Dread. Not thread-safe
+// (neither is the serial HDF5 library): use one thread for I/O; the OpenMP threads of
+// the checksums never call HDF5.
 #pragma once
 #include <cstdint>
 #include <filesystem>
@@ -92,7 +97,19 @@ class Id {
 
 struct FileOptions {
   bool checksum = false;  // chunk every non-empty dataset with the Fletcher32 filter
+  // With checksum: the largest chunk [bytes]. A dataset is cut along its first
+  // dimension into ceil(bytes / chunk_bytes) chunks of whole rows, as equal as whole
+  // rows allow (HDF5 stores the last one padded to the full chunk).
+  std::size_t chunk_bytes = std::size_t{4} << 20;
+  // After each dataset, start the kernel's write-out of the file to disk
+  // (sync_file_range), so that the fsync after close finds less left to write.
+  bool early_writeback = false;
 };
+
+// HDF5's Fletcher32 checksum (H5_checksum_fletcher32: big-endian 16-bit words, both
+// sums folded every 360 words, uint32 wrap-around and all), bit for bit: HDF5's filter
+// verifies what write() stored and read() verifies what HDF5's filter stored.
+std::uint32_t fletcher32(const void* data, std::size_t bytes);
 
 // A file or a group: attributes on it, datasets and groups below it. Copies share
 // the underlying handle.
@@ -149,6 +166,30 @@ class Group {
     });
     return out;
   }
+  // Row-wise I/O, for data that is not one contiguous array of the stored layout
+  // (columns of an array of structs, reordered components): no full-size staging copy.
+  // A row is the product of dims[1:] values.
+  //
+  // write_rows: fill(first, rows, out) writes rows [first, first + rows) into out (room
+  // for rows x row values of T).
+  // read_rows: the dataset's shape must be `expected` (no kAny); take(first, rows, in)
+  // receives rows [first, first + rows) of it, checksum verified. On a failure some
+  // rows may have been taken already.
+  // With FileOptions::checksum (and for reading a dataset that write wrote with it),
+  // fill and take are called chunk by chunk from OpenMP threads, for disjoint ranges:
+  // they must not throw nor call HDF5.
+  template <class T, class Fill>
+  void write_rows(const std::string& name, const Dims& dims, Fill&& fill) const {
+    write_rows_impl(name, elem_of<T>(), dims, RowsFn{&fill, [](void* f, std::uint64_t first, std::uint64_t rows, void* buf) {
+                      (*static_cast<Fill*>(f))(first, rows, static_cast<T*>(buf));
+                    }});
+  }
+  template <class T, class Take>
+  void read_rows(const std::string& name, const Dims& expected, Take&& take) const {
+    read_rows_impl(name, elem_of<T>(), expected, RowsFn{&take, [](void* f, std::uint64_t first, std::uint64_t rows, void* buf) {
+                     (*static_cast<Take*>(f))(first, rows, static_cast<const T*>(buf));
+                   }});
+  }
   Dims shape(const std::string& name) const;
 
   // A scalar variable-length string dataset (for texts too long for an attribute).
@@ -165,6 +206,9 @@ class Group {
   struct Ctx {
     std::string file;
     FileOptions options;
+    // The chunks of the dataset being written or read, with their checksums (reused
+    // from dataset to dataset: fresh memory is expensive to touch).
+    mutable std::vector<std::uint8_t> scratch;
   };
   Group(std::shared_ptr<const Ctx> ctx, std::shared_ptr<Id> id, std::string path)
       : ctx_(std::move(ctx)), id_(std::move(id)), path_(std::move(path)) {}
@@ -181,6 +225,20 @@ class Group {
     void* self;
     void* (*call)(void*, std::size_t);
   };
+  struct RowsFn {
+    void* self;
+    void (*call)(void*, std::uint64_t first, std::uint64_t rows, void* buf);
+  };
+  void write_rows_impl(const std::string& name, Elem e, const Dims& dims, RowsFn fill) const;
+  // Creates dataset name (chunked and checksummed with the file's option; *chunk_rows
+  // is then the rows of a chunk, else 0). The handle is an hid_t.
+  Id create_dataset(const std::string& name, Elem e, const std::vector<unsigned long long>& dims,
+                    std::size_t* chunk_rows) const;
+  // Opens dataset name, checks that it reads as e with shape `expected` (when given).
+  Id open_dataset(const std::string& name, Elem e, const Dims* expected, Dims& dims, Id& type) const;
+  // FileOptions::early_writeback: asks the kernel to start writing the file out.
+  void start_writeback() const;
+  void read_rows_impl(const std::string& name, Elem e, const Dims& expected, RowsFn take) const;
   void write_raw(const std::string& name, Elem e, const void* data, std::size_t count,
                  const Dims& dims) const;
   void read_raw_impl(const std::string& name, Elem e, const Dims* expected, Dims* dims_out,
