@@ -3,11 +3,13 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <hdf5.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <regex>
 #include <type_traits>
@@ -53,6 +55,21 @@ std::string utc_now() {
   throw CheckpointError(fmt::format("{}: {}", path.string(), what));
 }
 
+// Room for n elements in v, on transparent huge pages where the kernel has them
+// (MADV_HUGEPAGE on the untouched reservation). The arrays of a checkpoint are written
+// once, right after their allocation: with 4 KiB pages that first touch is a page fault
+// per 4 KiB, 3.7 s per GB on the paravirtualized VM of bench/RESULTS.md (0.1 to 2 s
+// per GB on 2 MiB pages), more than the I/O. A hint: without THP nothing changes.
+template <class T>
+void reserve_huge(std::vector<T>& v, std::size_t n) {
+  v.reserve(n);
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+  const std::uintptr_t a = (begin + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t e = (begin + v.capacity() * sizeof(T)) & ~(kHuge - 1);
+  if (e > a) ::madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE);
+}
+
 // ---- per-particle fields, by element type ----
 
 std::span<const double> doubles(const std::vector<Vec3>& v) {
@@ -66,31 +83,69 @@ void write_field(const h5::Group& g, const char* name, const std::vector<T>& v) 
     g.write<double>(name, doubles(v), {v.size(), 3});
   } else if constexpr (std::is_same_v<T, Quat>) {
     // (w, x, y, z), as in the snapshots; Eigen stores (x, y, z, w).
-    std::vector<double> d(4 * v.size());
-    for (std::size_t k = 0; k < v.size(); ++k) {
-      d[4 * k] = v[k].w();
-      d[4 * k + 1] = v[k].x();
-      d[4 * k + 2] = v[k].y();
-      d[4 * k + 3] = v[k].z();
-    }
-    g.write<double>(name, std::span<const double>(d), {v.size(), 4});
+    g.write_rows<double>(name, {v.size(), 4}, [&](std::uint64_t first, std::uint64_t rows, double* out) {
+      for (std::uint64_t k = 0; k < rows; ++k) {
+        const Quat& q = v[first + k];
+        out[4 * k] = q.w();
+        out[4 * k + 1] = q.x();
+        out[4 * k + 2] = q.y();
+        out[4 * k + 3] = q.z();
+      }
+    });
   } else {
     g.write<T>(name, v);
   }
 }
 
+// Reads into out (resized to n; Eigen's fields are not initialized by the resize, so
+// the only pass over their fresh memory is the copy from the file's chunks).
 template <class T>
 void read_field(const h5::Group& g, const char* name, std::size_t n, std::vector<T>& out) {
+  reserve_huge(out, n);
+  out.resize(n);
   if constexpr (std::is_same_v<T, Vec3>) {
-    const std::vector<double> d = g.read<double>(name, {n, 3});
-    out.resize(n);
-    for (std::size_t k = 0; k < n; ++k) out[k] = Vec3(d[3 * k], d[3 * k + 1], d[3 * k + 2]);
+    g.read_rows<double>(name, {n, 3}, [&](std::uint64_t first, std::uint64_t rows, const double* in) {
+      std::memcpy(out[first].data(), in, rows * sizeof(Vec3));
+    });
   } else if constexpr (std::is_same_v<T, Quat>) {
-    const std::vector<double> d = g.read<double>(name, {n, 4});
-    out.resize(n);
-    for (std::size_t k = 0; k < n; ++k) out[k] = Quat(d[4 * k], d[4 * k + 1], d[4 * k + 2], d[4 * k + 3]);
+    g.read_rows<double>(name, {n, 4}, [&](std::uint64_t first, std::uint64_t rows, const double* in) {
+      for (std::uint64_t k = 0; k < rows; ++k)
+        out[first + k] = Quat(in[4 * k], in[4 * k + 1], in[4 * k + 2], in[4 * k + 3]);
+    });
   } else {
-    out = g.read<T>(name, {n});
+    g.read_rows<T>(name, {n}, [&](std::uint64_t first, std::uint64_t rows, const T* in) {
+      std::memcpy(out.data() + first, in, rows * sizeof(T));
+    });
+  }
+}
+
+// One column of the contact history, get(record) of every record: a 1-D dataset, or
+// rows of 3 doubles for a Vec3. Written chunk by chunk from the records: no column copy.
+template <class T, class Get>
+void write_column(const h5::Group& g, const char* name, const std::vector<KeyedHistory>& hist, Get&& get) {
+  using V = std::decay_t<decltype(get(hist.front()))>;
+  if constexpr (std::is_same_v<V, Vec3>) {
+    g.write_rows<double>(name, {hist.size(), 3}, [&](std::uint64_t first, std::uint64_t rows, double* out) {
+      for (std::uint64_t k = 0; k < rows; ++k) std::memcpy(out + 3 * k, get(hist[first + k]).data(), sizeof(Vec3));
+    });
+  } else {
+    g.write_rows<T>(name, {hist.size()}, [&](std::uint64_t first, std::uint64_t rows, T* out) {
+      for (std::uint64_t k = 0; k < rows; ++k) out[k] = static_cast<T>(get(hist[first + k]));
+    });
+  }
+}
+
+// The inverse: set(record, value) for every record, chunk by chunk.
+template <class T, class Set>
+void read_column(const h5::Group& g, const char* name, std::vector<KeyedHistory>& hist, Set&& set) {
+  if constexpr (std::is_same_v<T, Vec3>) {
+    g.read_rows<double>(name, {hist.size(), 3}, [&](std::uint64_t first, std::uint64_t rows, const double* in) {
+      for (std::uint64_t k = 0; k < rows; ++k) set(hist[first + k], Vec3(in[3 * k], in[3 * k + 1], in[3 * k + 2]));
+    });
+  } else {
+    g.read_rows<T>(name, {hist.size()}, [&](std::uint64_t first, std::uint64_t rows, const T* in) {
+      for (std::uint64_t k = 0; k < rows; ++k) set(hist[first + k], in[k]);
+    });
   }
 }
 
@@ -166,8 +221,12 @@ CheckpointInfo info_of(const h5::File& f, const fs::path& path) {
   return in;
 }
 
-Loaded load(const fs::path& path) {
+// *reading: the seconds spent opening the file and reading the datasets of particles
+// and history (the rest is checks and small attributes).
+Loaded load(const fs::path& path, double* reading = nullptr) {
   Loaded L;
+  const Clock::time_point t0 = Clock::now();
+  double t_read = 0;
   try {
     const h5::File f = h5::File::open(path);
     L.info = info_of(f, path);
@@ -178,12 +237,13 @@ Loaded load(const fs::path& path) {
   if constexpr (ckpt) read_field(p, #name, n, L.store.name);
     TANGLE_PARTICLE_FIELDS(TANGLE_READ_FIELD)
 #undef TANGLE_READ_FIELD
+    t_read = seconds_since(t0);
     {
       // Fields not in the checkpoint: sized, and set where they have a meaning.
-      std::vector<Vec3> xr = L.store.x;
-      std::vector<Quat> qr = L.store.q;
-      L.store.x_ref = std::move(xr);
-      L.store.q_ref = std::move(qr);
+      reserve_huge(L.store.x_ref, n);
+      reserve_huge(L.store.q_ref, n);
+      L.store.x_ref.assign(L.store.x.begin(), L.store.x.end());
+      L.store.q_ref.assign(L.store.q.begin(), L.store.q.end());
     }
 #define TANGLE_CHECK_SIZE(T, name, ckpt) \
   if (L.store.name.size() != n) bad(path, fmt::format("particles/{}: {} rows, expected N = {}", #name, L.store.name.size(), n));
@@ -199,6 +259,7 @@ Loaded load(const fs::path& path) {
     if (n > 0 && next_id <= max_id)
       bad(path, fmt::format("particles: next_id {} is not above the largest id {}", next_id, max_id));
     L.store.next_id = static_cast<std::uint32_t>(next_id);
+    reserve_huge(L.store.index_of_id, n == 0 ? 0 : static_cast<std::size_t>(max_id) + 1);
     L.store.index_of_id.assign(n == 0 ? 0 : static_cast<std::size_t>(max_id) + 1, ~0u);
     for (std::size_t k = 0; k < n; ++k) {
       std::uint32_t& slot = L.store.index_of_id[L.store.id[k]];
@@ -206,30 +267,24 @@ Loaded load(const fs::path& path) {
       slot = static_cast<std::uint32_t>(k);
     }
 
-    // Contact history.
+    // Contact history, column by column into the records.
+    const Clock::time_point t1 = Clock::now();
     const h5::Group h = f.group("history");
     const std::size_t m = L.info.contacts;
-    const auto id_a = h.read<std::uint32_t>("id_a", {m});
-    const auto id_b = h.read<std::uint32_t>("id_b", {m});
-    const auto pa = h.read<std::uint16_t>("pa", {m});
-    const auto pb = h.read<std::uint16_t>("pb", {m});
-    const auto dt = h.read<double>("delta_t", {m, 3});
-    const auto np = h.read<double>("n_prev", {m, 3});
-    const auto mk = h.read<double>("m_k", {m, 3});
-    const auto simplex = h.read<std::uint32_t>("simplex", {m});
-    const auto active = h.read<std::uint8_t>("active", {m});
+    reserve_huge(L.history, m);
     L.history.resize(m);
+    read_column<std::uint32_t>(h, "id_a", L.history, [](KeyedHistory& r, std::uint32_t v) { r.id_a = v; });
+    read_column<std::uint32_t>(h, "id_b", L.history, [](KeyedHistory& r, std::uint32_t v) { r.id_b = v; });
+    read_column<std::uint16_t>(h, "pa", L.history, [](KeyedHistory& r, std::uint16_t v) { r.pa = v; });
+    read_column<std::uint16_t>(h, "pb", L.history, [](KeyedHistory& r, std::uint16_t v) { r.pb = v; });
+    read_column<Vec3>(h, "delta_t", L.history, [](KeyedHistory& r, const Vec3& v) { r.h.delta_t = v; });
+    read_column<Vec3>(h, "n_prev", L.history, [](KeyedHistory& r, const Vec3& v) { r.h.n_prev = v; });
+    read_column<Vec3>(h, "m_k", L.history, [](KeyedHistory& r, const Vec3& v) { r.h.m_k = v; });
+    read_column<std::uint32_t>(h, "simplex", L.history, [](KeyedHistory& r, std::uint32_t v) { r.simplex = v; });
+    read_column<std::uint8_t>(h, "active", L.history, [](KeyedHistory& r, std::uint8_t v) { r.active = v != 0; });
+    t_read += seconds_since(t1);
     for (std::size_t k = 0; k < m; ++k) {
-      KeyedHistory& r = L.history[k];
-      r.id_a = id_a[k];
-      r.id_b = id_b[k];
-      r.pa = pa[k];
-      r.pb = pb[k];
-      r.h.delta_t = Vec3(dt[3 * k], dt[3 * k + 1], dt[3 * k + 2]);
-      r.h.n_prev = Vec3(np[3 * k], np[3 * k + 1], np[3 * k + 2]);
-      r.h.m_k = Vec3(mk[3 * k], mk[3 * k + 1], mk[3 * k + 2]);
-      r.simplex = simplex[k];
-      r.active = active[k] != 0;
+      const KeyedHistory& r = L.history[k];
       auto known = [&](std::uint32_t id) {
         return id < L.store.index_of_id.size() && L.store.index_of_id[id] != ~0u;
       };
@@ -283,6 +338,7 @@ Loaded load(const fs::path& path) {
   } catch (const H5Error& e) {
     throw CheckpointError(fmt::format("unusable checkpoint: {}", e.what()));
   }
+  if (reading) *reading = t_read;
   return L;
 }
 
@@ -320,7 +376,13 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
   CheckpointTimes tm;
   const Clock::time_point t0 = Clock::now();
   try {
-    const std::vector<KeyedHistory> hist = sys.history();
+    // System::history() with the room reserved (reserve_huge): its growth by doubling
+    // would touch twice the memory on 4 KiB pages. The unused tail of the reservation
+    // (pairs not in contact and without a simplex) is never touched: address space, not
+    // memory.
+    std::vector<KeyedHistory> hist;
+    reserve_huge(hist, sys.contacts.pairs.size() + sys.contacts.walls.size());
+    sys.contacts.collect_history(sys.store, hist);
     tm.gather = seconds_since(t0);
     const ParticleStore& st = sys.store;
     const std::size_t n = st.size();
@@ -348,32 +410,15 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
       }
       {
         const h5::Group h = f.create_group("history");
-        const std::size_t m = hist.size();
-        std::vector<std::uint32_t> id_a(m), id_b(m), simplex(m);
-        std::vector<std::uint16_t> pa(m), pb(m);
-        std::vector<std::uint8_t> active(m);
-        std::vector<Vec3> dt(m), np(m), mk(m);
-        for (std::size_t k = 0; k < m; ++k) {
-          const KeyedHistory& r = hist[k];
-          id_a[k] = r.id_a;
-          id_b[k] = r.id_b;
-          pa[k] = r.pa;
-          pb[k] = r.pb;
-          dt[k] = r.h.delta_t;
-          np[k] = r.h.n_prev;
-          mk[k] = r.h.m_k;
-          simplex[k] = r.simplex;
-          active[k] = r.active ? 1 : 0;
-        }
-        h.write<std::uint32_t>("id_a", id_a);
-        h.write<std::uint32_t>("id_b", id_b);
-        h.write<std::uint16_t>("pa", pa);
-        h.write<std::uint16_t>("pb", pb);
-        write_field(h, "delta_t", dt);
-        write_field(h, "n_prev", np);
-        write_field(h, "m_k", mk);
-        h.write<std::uint32_t>("simplex", simplex);
-        h.write<std::uint8_t>("active", active);
+        write_column<std::uint32_t>(h, "id_a", hist, [](const KeyedHistory& r) { return r.id_a; });
+        write_column<std::uint32_t>(h, "id_b", hist, [](const KeyedHistory& r) { return r.id_b; });
+        write_column<std::uint16_t>(h, "pa", hist, [](const KeyedHistory& r) { return r.pa; });
+        write_column<std::uint16_t>(h, "pb", hist, [](const KeyedHistory& r) { return r.pb; });
+        write_column<Vec3>(h, "delta_t", hist, [](const KeyedHistory& r) -> const Vec3& { return r.h.delta_t; });
+        write_column<Vec3>(h, "n_prev", hist, [](const KeyedHistory& r) -> const Vec3& { return r.h.n_prev; });
+        write_column<Vec3>(h, "m_k", hist, [](const KeyedHistory& r) -> const Vec3& { return r.h.m_k; });
+        write_column<std::uint32_t>(h, "simplex", hist, [](const KeyedHistory& r) { return r.simplex; });
+        write_column<std::uint8_t>(h, "active", hist, [](const KeyedHistory& r) { return r.active ? 1 : 0; });
       }
       {
         const h5::Group w = f.create_group("walls");
@@ -447,8 +492,8 @@ CheckpointInfo read_checkpoint_info(const fs::path& path) {
 std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, RunState& run,
                                           CheckpointTimes* times) {
   const Clock::time_point t0 = Clock::now();
-  Loaded L = load(path);
-  const double t_load = seconds_since(t0);
+  double t_read = 0;
+  Loaded L = load(path, &t_read);
   // Against the System built from the case: types, walls, pieces.
   if (L.walls.size() != sys.walls.size())
     bad(path, fmt::format("{} walls in the checkpoint, {} in the case", L.walls.size(), sys.walls.size()));
@@ -487,8 +532,8 @@ std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, Run
   if (times) {
     *times = CheckpointTimes{};
     times->total = seconds_since(t0);
-    times->hdf5 = t_load;
-    times->check = times->total - t_load;
+    times->hdf5 = t_read;
+    times->check = times->total - t_read;
   }
   return std::move(L.history);
 }

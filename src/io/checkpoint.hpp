@@ -38,9 +38,11 @@ struct CheckpointError : std::runtime_error {
 struct CheckpointTimes {
   double gather = 0;  // write: the contact history and the arrays to write, in memory
   double hdf5 = 0;    // write: datasets written and the file closed (checksums included)
-                      // read: the file opened and every dataset read (checksums verified)
+                      // read: the file opened, the particle and history datasets read
+                      // into the new arrays (checksums verified)
   double fsync = 0;   // write: fsync of the file, rename, fsync of the directory
-  double check = 0;   // read: conversions, the checks against the file and the case
+  double check = 0;   // read: the rest: checks against the file and the case, index_of_id,
+                      // x_ref and q_ref, walls, clocks, RunState
   double total = 0;
 };
 
