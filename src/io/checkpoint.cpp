@@ -149,14 +149,26 @@ void read_column(const h5::Group& g, const char* name, std::vector<KeyedHistory>
   }
 }
 
+// The first k of [0, n) where ok(k) is false, n when there is none, on the OpenMP
+// threads (ok must not throw): the checks of a 10^6 state, whose messages are then
+// made for that row alone.
+template <class Ok>
+std::size_t first_failing(std::size_t n, Ok&& ok) {
+  std::size_t first = n;
+#pragma omp parallel for schedule(static) reduction(min : first) if (n >= 65536)
+  for (std::size_t k = 0; k < n; ++k)
+    if (!ok(k)) first = std::min(first, k);
+  return first;
+}
+
+bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+
 template <class T>
 bool all_finite(const std::vector<T>& v) {
   if constexpr (std::is_same_v<T, Vec3>) {
-    for (const Vec3& x : v)
-      if (!x.allFinite()) return false;
+    return first_failing(v.size(), [&](std::size_t k) { return finite(v[k]); }) == v.size();
   } else if constexpr (std::is_same_v<T, Quat>) {
-    for (const Quat& x : v)
-      if (!x.coeffs().allFinite()) return false;
+    return first_failing(v.size(), [&](std::size_t k) { return v[k].coeffs().allFinite(); }) == v.size();
   }
   return true;
 }
@@ -283,18 +295,23 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     read_column<std::uint32_t>(h, "simplex", L.history, [](KeyedHistory& r, std::uint32_t v) { r.simplex = v; });
     read_column<std::uint8_t>(h, "active", L.history, [](KeyedHistory& r, std::uint8_t v) { r.active = v != 0; });
     t_read += seconds_since(t1);
-    for (std::size_t k = 0; k < m; ++k) {
-      const KeyedHistory& r = L.history[k];
-      auto known = [&](std::uint32_t id) {
-        return id < L.store.index_of_id.size() && L.store.index_of_id[id] != ~0u;
-      };
+    auto known = [&](std::uint32_t id) {
+      return id < L.store.index_of_id.size() && L.store.index_of_id[id] != ~0u;
+    };
+    auto names_known = [&](const KeyedHistory& r) {
       const bool wall = r.pb == ContactSet::kWallFlag;
-      if (!known(r.id_a) || (!wall && !known(r.id_b)) || (wall && r.id_b >= L.info.walls))
-        bad(path, fmt::format("history row {}: contact ({}, {}) names a particle or wall that does "
-                              "not exist", k, r.id_a, r.id_b));
-      if (!r.h.delta_t.allFinite() || !r.h.n_prev.allFinite() || !r.h.m_k.allFinite())
-        bad(path, fmt::format("history row {}: a value is not finite", k));
-    }
+      return known(r.id_a) && (wall ? r.id_b < L.info.walls : known(r.id_b));
+    };
+    auto values_finite = [](const KeyedHistory& r) {
+      return finite(r.h.delta_t) && finite(r.h.n_prev) && finite(r.h.m_k);
+    };
+    const std::size_t k = first_failing(m, [&](std::size_t j) {
+      return names_known(L.history[j]) && values_finite(L.history[j]);
+    });
+    if (k < m && !names_known(L.history[k]))
+      bad(path, fmt::format("history row {}: contact ({}, {}) names a particle or wall that does "
+                            "not exist", k, L.history[k].id_a, L.history[k].id_b));
+    if (k < m) bad(path, fmt::format("history row {}: a value is not finite", k));
 
     // Walls.
     const h5::Group w = f.group("walls");
@@ -501,17 +518,22 @@ std::vector<KeyedHistory> read_checkpoint(const fs::path& path, System& sys, Run
     if (L.walls[k].name != sys.walls[k].name)
       bad(path, fmt::format("wall {} is '{}' in the checkpoint, '{}' in the case", k, L.walls[k].name,
                             sys.walls[k].name));
-  for (std::size_t k = 0; k < L.store.size(); ++k)
-    if (L.store.type[k] >= sys.types.size())
-      bad(path, fmt::format("particle id {} has type {}; the case defines {} types", L.store.id[k],
-                            L.store.type[k], sys.types.size()));
+  const std::size_t n = L.store.size();
+  if (const std::size_t k = first_failing(n, [&](std::size_t j) { return L.store.type[j] < sys.types.size(); });
+      k < n)
+    bad(path, fmt::format("particle id {} has type {}; the case defines {} types", L.store.id[k],
+                          L.store.type[k], sys.types.size()));
   auto pieces_of = [&](std::uint32_t id) { return sys.types[L.store.type[L.store.index_of_id[id]]].pieces.size(); };
-  for (std::size_t k = 0; k < L.history.size(); ++k) {
+  const std::size_t m = L.history.size();
+  if (const std::size_t k = first_failing(m, [&](std::size_t j) {
+        const KeyedHistory& h = L.history[j];
+        const bool wall = h.pb == ContactSet::kWallFlag;
+        return h.pa < pieces_of(h.id_a) && (wall || h.pb < pieces_of(h.id_b));
+      });
+      k < m) {
     const KeyedHistory& h = L.history[k];
-    const bool wall = h.pb == ContactSet::kWallFlag;
-    if (h.pa >= pieces_of(h.id_a) || (!wall && h.pb >= pieces_of(h.id_b)))
-      bad(path, fmt::format("history row {}: piece ({}, {}) out of range for contact ({}, {})", k, h.pa,
-                            h.pb, h.id_a, h.id_b));
+    bad(path, fmt::format("history row {}: piece ({}, {}) out of range for contact ({}, {})", k, h.pa,
+                          h.pb, h.id_a, h.id_b));
   }
 
   // Commit: nothing below throws.

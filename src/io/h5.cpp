@@ -1,6 +1,5 @@
 #include "io/h5.hpp"
 
-#include <fcntl.h>
 #include <fmt/format.h>
 #include <hdf5.h>
 #include <omp.h>
@@ -549,14 +548,6 @@ Id Group::create_dataset(const std::string& name, Elem e, const std::vector<hsiz
   return ds;
 }
 
-void Group::start_writeback() const {
-  Id file(H5Iget_file_id(id()));
-  void* handle = nullptr;
-  if (file.get() >= 0 && H5Fget_vfd_handle(file.get(), H5P_DEFAULT, &handle) >= 0 && handle)
-    ::sync_file_range(*static_cast<int*>(handle), 0, 0, SYNC_FILE_RANGE_WRITE);  // a hint: errors ignored
-  H5Eclear2(H5E_DEFAULT);
-}
-
 void Group::write_raw(const std::string& name, Elem e, const void* data, std::size_t count,
                       const Dims& dims) const {
   std::uint64_t total = 1;
@@ -581,7 +572,6 @@ void Group::write_raw(const std::string& name, Elem e, const void* data, std::si
     const Src& c = *static_cast<const Src*>(s);
     std::memcpy(out, c.p + first * c.row, rows * c.row);
   });
-  if (ctx_->options.early_writeback) start_writeback();
 }
 
 void Group::write_rows_impl(const std::string& name, Elem e, const Dims& dims, RowsFn fill) const {
@@ -601,7 +591,6 @@ void Group::write_rows_impl(const std::string& name, Elem e, const Dims& dims, R
   }
   const ChunkLayout L{static_cast<std::size_t>(d[0]), static_cast<std::size_t>(row_bytes(e, d)), chunk_rows};
   write_chunks(*this, name, ds.get(), L, ctx_->scratch, fill.self, fill.call);
-  if (ctx_->options.early_writeback) start_writeback();
 }
 
 Id Group::open_dataset(const std::string& name, Elem e, const Dims* expected, Dims& d, Id& type) const {

@@ -99,11 +99,10 @@ struct FileOptions {
   bool checksum = false;  // chunk every non-empty dataset with the Fletcher32 filter
   // With checksum: the largest chunk [bytes]. A dataset is cut along its first
   // dimension into ceil(bytes / chunk_bytes) chunks of whole rows, as equal as whole
-  // rows allow (HDF5 stores the last one padded to the full chunk).
-  std::size_t chunk_bytes = std::size_t{4} << 20;
-  // After each dataset, start the kernel's write-out of the file to disk
-  // (sync_file_range), so that the fsync after close finds less left to write.
-  bool early_writeback = false;
+  // rows allow (HDF5 stores the last one padded to the full chunk). 1 MiB: a chunk is
+  // filled and checksummed in one core's L2 (1 MiB here); 4 MiB chunks wrote 10^6
+  // crosses' checkpoint ~0.5 s slower (bench/RESULTS.md, "Checkpoint at 10^6").
+  std::size_t chunk_bytes = std::size_t{1} << 20;
 };
 
 // HDF5's Fletcher32 checksum (H5_checksum_fletcher32: big-endian 16-bit words, both
@@ -236,8 +235,6 @@ class Group {
                     std::size_t* chunk_rows) const;
   // Opens dataset name, checks that it reads as e with shape `expected` (when given).
   Id open_dataset(const std::string& name, Elem e, const Dims* expected, Dims& dims, Id& type) const;
-  // FileOptions::early_writeback: asks the kernel to start writing the file out.
-  void start_writeback() const;
   void read_rows_impl(const std::string& name, Elem e, const Dims& expected, RowsFn take) const;
   void write_raw(const std::string& name, Elem e, const void* data, std::size_t count,
                  const Dims& dims) const;
