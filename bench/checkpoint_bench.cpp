@@ -2,7 +2,7 @@
 // crosses written in under 5 s and read back in under 5 s").
 //
 //   checkpoint_bench [--shape sphere|cross|both] [--n 10000|100000|1000000]
-//                    [--reps R] [--dir DIR] [--quick] [--keep]
+//                    [--reps R] [--dir DIR] [--quick] [--keep] [--no-thp]
 //
 // For every shape one packing of bench_packings.hpp is built (or its 10^4 base loaded
 // from TANGLE_BENCH_CACHE and tiled), its lists rebuilt (System::prepare, as
@@ -24,10 +24,13 @@
 // nothing to do here.
 //
 // --quick: the CI version, 10^4 barely relaxed particles of each shape, 2 repetitions.
+// --no-thp: transparent huge pages off for this process (prctl PR_SET_THP_DISABLE), as
+// on a kernel without them: the checkpoint's fresh arrays on 4 KiB pages.
 // DIR defaults to $TMPDIR/tangle_checkpoint_bench_<pid> (it is created; the file is
 // removed at the end unless --keep).
 #include <fcntl.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -58,12 +61,13 @@ struct Options {
   fs::path dir = fs::temp_directory_path() / ("tangle_checkpoint_bench_" + std::to_string(::getpid()));
   bool quick = false;
   bool keep = false;
+  bool no_thp = false;
 };
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr,
                "checkpoint_bench: %s\nusage: checkpoint_bench [--shape sphere|cross|both] "
-               "[--n 10000|100000|1000000] [--reps R] [--dir DIR] [--quick] [--keep]\n",
+               "[--n 10000|100000|1000000] [--reps R] [--dir DIR] [--quick] [--keep] [--no-thp]\n",
                why);
   std::exit(2);
 }
@@ -94,6 +98,8 @@ Options parse(int argc, char** argv) {
       o.reps = 2;
     } else if (a == "--keep") {
       o.keep = true;
+    } else if (a == "--no-thp") {
+      o.no_thp = true;
     } else {
       usage(("unknown option " + a).c_str());
     }
@@ -220,11 +226,13 @@ double load_average() {
 
 int main(int argc, char** argv) {
   const Options opt = parse(argc, argv);
+  if (opt.no_thp && ::prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0) != 0) std::perror("prctl(PR_SET_THP_DISABLE)");
   std::error_code ec;
   fs::create_directories(opt.dir, ec);
   const fs::path path = opt.dir / "ckpt_000001.h5";
   bool ok = true;
-  std::printf("# checkpoint_bench: %d repetitions, file %s\n", opt.reps, path.c_str());
+  std::printf("# checkpoint_bench: %d repetitions, file %s%s\n", opt.reps, path.c_str(),
+              opt.no_thp ? ", transparent huge pages off" : "");
   std::printf("%-7s %8s %9s %9s %7s | %-14s %-14s %-14s | %s\n", "shape", "N", "contacts", "MB", "B/part",
               "write min/med", "read cold", "read warm", "read-back");
   for (Shape shape : opt.shapes) {
