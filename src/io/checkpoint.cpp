@@ -58,8 +58,8 @@ std::string utc_now() {
 // Room for n elements in v, on transparent huge pages where the kernel has them
 // (MADV_HUGEPAGE on the untouched reservation). The arrays of a checkpoint are written
 // once, right after their allocation: with 4 KiB pages that first touch is a page fault
-// per 4 KiB, 3.7 s per GB on the paravirtualized VM of bench/RESULTS.md (0.1 to 2 s
-// per GB on 2 MiB pages), more than the I/O. A hint: without THP nothing changes.
+// per 4 KiB, 2.7 to 5 s per GB on the paravirtualized VM of bench/RESULTS.md (0.1 to
+// 2.2 s per GB on 2 MiB pages), more than the I/O. A hint: without THP nothing changes.
 template <class T>
 void reserve_huge(std::vector<T>& v, std::size_t n) {
   v.reserve(n);

@@ -8,6 +8,8 @@
 // step_count, rebuild_count, narrow_stats, SimParams, the case path and text, the
 // RunState (every field of RunState::visit) and the build. Every dataset is chunked
 // with the Fletcher32 checksum, so a damaged byte is a read error, not a silent change.
+// 10^6 crosses: 664 MB, written in ~2 s and read back in ~1 s on the 2-core VM of
+// bench/RESULTS.md ("Checkpoint at 10^6"; bench/checkpoint_bench.cpp measures it).
 //
 // Resuming: build the System's types, walls, materials and params from the case text
 // (CheckpointInfo::case_text), then
