@@ -18,11 +18,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path temp_file(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("tangle_h5_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
+// One file per name (each test uses its own names: ctest runs the tests in parallel),
+// overwritten by the next run.
+fs::path temp_file(const std::string& name) { return fs::temp_directory_path() / ("tangle_h5_test_" + name); }
 
 // The checksum HDF5's own filter stores for one chunk holding `bytes` (the 4 bytes
 // after the chunk's data, little-endian).
