@@ -8,6 +8,8 @@
 // step_count, rebuild_count, narrow_stats, SimParams, the case path and text, the
 // RunState (every field of RunState::visit) and the build. Every dataset is chunked
 // with the Fletcher32 checksum, so a damaged byte is a read error, not a silent change.
+// 10^6 crosses: 664 MB, written in ~2 s and read back in ~1 s on the 2-core VM of
+// bench/RESULTS.md ("Checkpoint at 10^6"; bench/checkpoint_bench.cpp measures it).
 //
 // Resuming: build the System's types, walls, materials and params from the case text
 // (CheckpointInfo::case_text), then
@@ -33,10 +35,25 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Wall-clock seconds of the phases of one write_checkpoint or read_checkpoint, for
+// bench/checkpoint_bench.cpp.
+struct CheckpointTimes {
+  double gather = 0;  // write: the contact history and the arrays to write, in memory
+  double hdf5 = 0;    // write: datasets written and the file closed (checksums included)
+                      // read: the file opened, the particle and history datasets read
+                      // into the new arrays (checksums verified)
+  double fsync = 0;   // write: fsync of the file, rename, fsync of the directory
+  double check = 0;   // read: the rest: checks against the file and the case, index_of_id,
+                      // x_ref and q_ref, walls, clocks, RunState
+  double total = 0;
+};
+
 // Writes path atomically: path.tmp, flushed, closed and fsync'ed, renamed over path,
-// then the directory fsync'ed. Throws CheckpointError (the .tmp is removed).
+// then the directory fsync'ed. Throws CheckpointError (the .tmp is removed). With
+// times, the phases' durations are stored there.
 void write_checkpoint(const std::filesystem::path& path, const System& sys, const RunState& run,
-                      const std::string& case_path, const std::string& case_text);
+                      const std::string& case_path, const std::string& case_text,
+                      CheckpointTimes* times = nullptr);
 
 struct CheckpointInfo {
   std::int64_t version = 0;
@@ -63,7 +80,7 @@ CheckpointInfo read_checkpoint_info(const std::filesystem::path& path);
 // is read and validated into temporaries first: on a CheckpointError sys and run are
 // unchanged.
 std::vector<KeyedHistory> read_checkpoint(const std::filesystem::path& path, System& sys,
-                                          RunState& run);
+                                          RunState& run, CheckpointTimes* times = nullptr);
 
 // The newest (highest-numbered) dir/ckpt_*.h5 that opens and validates completely
 // (read into a scratch copy of nothing: datasets are read and checked); *.tmp and
