@@ -9,10 +9,11 @@
 // steps, then for every thread count R repetitions of S steps, the best repetition
 // kept (the machine is shared: the best is the least disturbed). All thread counts
 // step the same system one after the other, so only one copy of it is in memory.
-// Stages are System::stage_times: integrate (both Verlet halves, walls, the
+// Stages are System::stage_times: integrate (the first Verlet half, walls, the
 // displacement check), rebuild (re-sort, cell grid, lists, history carry: the
 // neighbour-list rebuild, whenever the displacement trigger fires) and forces
-// (narrow phase, law, accumulation); "other" is the rest of the wall time.
+// (narrow phase, law, accumulation and the second half kick, which the gather does);
+// "other" is the rest of the wall time.
 //
 // Also reported per (shape, N): the process's peak resident memory from the moment
 // the packing is ready (/proc/self/clear_refs, so the set-up's transient copies do
@@ -126,9 +127,10 @@ std::vector<MemoryLine> memory_breakdown(const System& sys) {
   out.push_back({"pair rows: PairContact + axis + simplex + group_start",
                  static_cast<double>(bytes(c.pairs) + bytes(c.pair_axis) + bytes(c.pair_simplex) +
                                      bytes(c.group_start))});
-  out.push_back({"pair history (ContactHistory) + active flag",
-                 static_cast<double>(bytes(c.pair_hist) + bytes(c.pair_active))});
-  out.push_back({"pair outputs (ContactOutput f, ta, tb)", static_cast<double>(bytes(c.pair_out))});
+  out.push_back({"pair history (ContactHistory 72 B or TangentialHistory 48 B) + flag",
+                 static_cast<double>(bytes(c.pair_hist) + bytes(c.sphere_hist) + bytes(c.pair_active))});
+  out.push_back({"pair outputs (ContactOutput 72 B or SphereOutput 56 B)",
+                 static_cast<double>(bytes(c.pair_out) + bytes(c.sphere_out))});
   out.push_back({"transposed list (inc, inc_start)",
                  static_cast<double>(bytes(c.inc) + bytes(c.inc_start))});
   out.push_back({"wall rows (contact, history, flag, output, start)",

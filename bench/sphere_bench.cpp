@@ -236,14 +236,14 @@ void BM_HistoryCarry(benchmark::State& state) {
   grid.sort(sys.store.x, 2.0 * rb + skin, perm);
   sys.store.permute(perm);
   grid.find_pairs(sys.store.x, std::vector<double>(n, rb), skin, cand);
-  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry);
+  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean());
   double t_collect = 0, t_rebuild = 0;
   const Clock::time_point t0 = Clock::now();
   for (auto _ : state) {
     const Clock::time_point a = Clock::now();
     sys.contacts.collect_history(sys.store, carry);
     const Clock::time_point b = Clock::now();
-    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry);
+    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean());
     const Clock::time_point c = Clock::now();
     t_collect += std::chrono::duration<double>(b - a).count();
     t_rebuild += std::chrono::duration<double>(c - b).count();

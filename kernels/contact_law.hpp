@@ -34,6 +34,14 @@ struct ContactHistory {
 };
 static_assert(sizeof(ContactHistory) == 72, "ContactHistory: three Vec3, no padding");
 
+// The history of a contact without rolling friction (sphere pairs of a system with
+// mu_r = 0, ContactSet's lean rows): ContactHistory without the rolling slot m_k.
+struct TangentialHistory {
+  Vec3 delta_t = Vec3::Zero();  // as ContactHistory::delta_t
+  Vec3 n_prev = Vec3::Zero();   // as ContactHistory::n_prev
+};
+static_assert(sizeof(TangentialHistory) == 48, "TangentialHistory: two Vec3, no padding");
+
 struct ContactForceOut {
   Vec3 force;   // on a [N]
   Vec3 torque;  // rolling torque on a [N m] (zero without rolling)
@@ -52,11 +60,12 @@ inline Vec3 rotate_between(const Vec3& from, const Vec3& to, const Vec3& v) {
 }
 
 // One evaluation of the law. delta_n > 0 is the overlap [m], r_eff the reduced radius
-// R_ij used by the rolling saturation (A5), dt the time step.
-template <bool Memory, bool Rolling>
+// R_ij used by the rolling saturation (A5), dt the time step. History is
+// ContactHistory, or TangentialHistory when Rolling is off (it has no m_k).
+template <bool Memory, bool Rolling, class History = ContactHistory>
 inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, double delta_n,
                                      const Vec3& v_rel, const Vec3& w_rel, double r_eff,
-                                     double dt, ContactHistory& h) {
+                                     double dt, History& h) {
   ContactForceOut out;
   // Eq. (5): overlap rate is minus the approach velocity along n.
   const double vn = v_rel.dot(n);

@@ -4,6 +4,7 @@ add_library(tangle_core
   broadphase/cell_grid.cpp
   contacts/contact_set.cpp
   solver/system.cpp
+  solver/sphere_forces.cpp
   io/case_file.cpp
   solver/scenes.cpp
   solver/dam_break.cpp

@@ -16,7 +16,7 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
     if (!pair_active[k] && simplex == 0) continue;
     const PairContact& p = pairs[k];
     out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb,
-                   pair_active[k] ? pair_hist[k] : ContactHistory{}, simplex, pair_active[k] != 0});
+                   pair_active[k] ? pair_history(k) : ContactHistory{}, simplex, pair_active[k] != 0});
   }
   for (std::size_t k = 0; k < walls.size(); ++k) {
     if (!wall_active[k]) continue;
@@ -27,7 +27,7 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
 
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                          std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-                         double skin, std::span<const KeyedHistory> carry) {
+                         double skin, std::span<const KeyedHistory> carry, bool lean) {
   const std::size_t n = s.size();
 
   // Carry rows by id_a (a counting sort), for the look-ups below.
@@ -89,15 +89,30 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
   pair_axis.assign(pairs.size(), -1);
   pair_simplex.assign(pairs.size(), 0u);
-  pair_hist.assign(pairs.size(), ContactHistory{});
+  lean_ = lean;
+  if (lean) {
+    std::vector<ContactHistory>().swap(pair_hist);
+    std::vector<ContactOutput>().swap(pair_out);
+    sphere_hist.assign(pairs.size(), TangentialHistory{});
+    sphere_out.resize(pairs.size());
+  } else {
+    std::vector<TangentialHistory>().swap(sphere_hist);
+    std::vector<SphereOutput>().swap(sphere_out);
+    pair_hist.assign(pairs.size(), ContactHistory{});
+    pair_out.resize(pairs.size());
+  }
   pair_active.assign(pairs.size(), 0);
-  pair_out.resize(pairs.size());
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const PairContact& p = pairs[k];
     if (const KeyedHistory* c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
       pair_simplex[k] = c->simplex;
       if (c->active) {
-        pair_hist[k] = c->h;
+        // The lean layout has no rolling slot: it is chosen only without rolling
+        // friction, where m_k stays zero.
+        if (lean)
+          sphere_hist[k] = TangentialHistory{c->h.delta_t, c->h.n_prev};
+        else
+          pair_hist[k] = c->h;
         pair_active[k] = 1;
       }
     }

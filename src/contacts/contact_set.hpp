@@ -58,12 +58,29 @@ struct ContactOutput {
   Vec3 tb;       // torque on b
 };
 
+// Output of a lean sphere pair row (no rolling friction): the contact point is
+// -s n from each sphere's centre, s = r - delta/2, so the torque on either sphere is
+// -s (n x f) (n x f is the same for both: n and f both flip). The row keeps n x f and
+// delta/2 and the gather forms s from the sphere's own radius: 56 B, not 72.
+struct SphereOutput {
+  Vec3 f;             // force on a [N]
+  Vec3 nxf;           // n x f [N]
+  double half_delta;  // delta_n / 2 [m]
+};
+static_assert(sizeof(SphereOutput) == 56);
+
 class ContactSet {
  public:
   std::vector<PairContact> pairs;
+  // Pair rows in one of two layouts (lean(), chosen at the rebuild). Full: pair_hist
+  // and pair_out. Lean, for systems of spheres without rolling friction: sphere_hist
+  // (no rolling slot, 48 B) and sphere_out (56 B), and pair_hist, pair_out are empty.
+  // The crosses' path always has the full layout (its twist spring is in m_k).
   std::vector<ContactHistory> pair_hist;
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   std::vector<ContactOutput> pair_out;
+  std::vector<TangentialHistory> sphere_hist;
+  std::vector<SphereOutput> sphere_out;
   // The piece pairs of one particle pair are contiguous: group g is
   // [group_start[g], group_start[g+1]). Duplicate contacts are merged within a group.
   std::vector<std::uint32_t> group_start;
@@ -86,10 +103,23 @@ class ContactSet {
   void collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const;
 
   // Builds the lists for the current (already re-sorted) store from the candidate
-  // particle pairs, and restores the history of contacts found in `carry`.
+  // particle pairs, and restores the history of contacts found in `carry`. lean: the
+  // lean layout of the pair rows (every particle a single sphere, no rolling friction).
   void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-               double skin, std::span<const KeyedHistory> carry);
+               double skin, std::span<const KeyedHistory> carry, bool lean);
+
+  bool lean() const { return lean_; }
+  // Row k in either layout: the force on a, the normal of the last evaluation, and
+  // the history as the full layout holds it (m_k zero in the lean one).
+  Vec3 pair_force(std::size_t k) const { return lean_ ? sphere_out[k].f : pair_out[k].f; }
+  Vec3 pair_normal(std::size_t k) const {
+    return lean_ ? sphere_hist[k].n_prev : pair_hist[k].n_prev;
+  }
+  ContactHistory pair_history(std::size_t k) const {
+    if (!lean_) return pair_hist[k];
+    return ContactHistory{sphere_hist[k].delta_t, sphere_hist[k].n_prev, Vec3::Zero()};
+  }
 
   std::size_t active_pair_count() const;
   std::size_t active_wall_count() const;
@@ -97,6 +127,7 @@ class ContactSet {
   static constexpr std::uint16_t kWallFlag = 0x8000;
 
  private:
+  bool lean_ = false;
   std::vector<std::uint32_t> carry_start_;
   std::vector<std::uint32_t> carry_index_;
 };

@@ -67,7 +67,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
     for (std::uint32_t k = k0; k < k1; ++k) {
       if (!cs.pair_active[k]) continue;
       const PairContact& pc = cs.pairs[k];
-      const Vec3 n_used = cs.pair_hist[k].n_prev;
+      const Vec3 n_used = cs.pair_normal(k);
       const CrustContact* c = pick(cc[k - k0], n_used, [&](auto&& visit) {
         for (std::uint32_t k2 = k + 1; k2 < k1; ++k2)
           if (cs.pairs[k2].pa == pc.pa || cs.pairs[k2].pb == pc.pb) visit(cc[k2 - k0]);
@@ -95,7 +95,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
       r.point = c->point;
       r.normal = n_used;
       r.overlap = c->delta;
-      finish(r, cs.pair_out[k].f);
+      finish(r, cs.pair_force(k));
       out.push_back(r);
     }
   }

@@ -8,6 +8,7 @@
 #include <limits>
 #include <new>
 #include <numbers>
+#include <stdexcept>
 
 #include "contacts/narrow_phase.hpp"
 #include "kernels/rigid_body.hpp"
@@ -176,7 +177,7 @@ void System::rebuild() {
   for (std::size_t i = 0; i < n; ++i)
     piece_offset_[i + 1] = piece_offset_[i] + static_cast<std::uint32_t>(types[store.type[i]].pieces.size());
   grid_.find_pairs(store.x, radius_, skin_, candidates_);
-  contacts.rebuild(store, types, walls, candidates_, skin_, carry_);
+  contacts.rebuild(store, types, walls, candidates_, skin_, carry_, spheres_only() && !rolling_);
   // The carried history is needed only during the rebuild: ~200 B per sphere that
   // would otherwise stay resident between rebuilds (collect_carry sizes it again).
   std::vector<KeyedHistory>().swap(carry_);
@@ -187,17 +188,23 @@ void System::rebuild() {
 void System::step() {
   const double dt = params.dt;
   const std::size_t n = store.size();
-  double max_disp = 0.0;
+  // max_d2: the largest squared displacement of the particles without a rotation arm
+  // (spheres), so one square root per step, not one per particle (sqrt is monotonic and
+  // correctly rounded: sqrt of the max is the max of the sqrts).
+  double max_disp = 0.0, max_d2 = 0.0;
   double t0 = omp_get_wtime();
-#pragma omp parallel for schedule(static) reduction(max : max_disp) if (n >= kMinParallel)
+#pragma omp parallel for schedule(static) reduction(max : max_disp, max_d2) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types[store.type[i]];
     kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
     rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
-    double d = (store.x[i] - store.x_ref[i]).norm();
-    if (t.rotation_arm > 0.0) d += t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]);
-    max_disp = std::max(max_disp, d);
+    const Vec3 dx = store.x[i] - store.x_ref[i];
+    if (t.rotation_arm > 0.0)
+      max_disp = std::max(max_disp, dx.norm() + t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]));
+    else
+      max_d2 = std::max(max_d2, dx.squaredNorm());
   }
+  max_disp = std::max(max_disp, std::sqrt(max_d2));
   for (Wall& w : walls) {
     if (!w.active) continue;
     const double s = w.velocity.norm() * dt;
@@ -218,135 +225,57 @@ void System::step() {
     stage_times.rebuild += t0 - t1;
     t1 = t0;
   }
-  compute_forces();
-  t0 = omp_get_wtime();
-  stage_times.forces += t0 - t1;
-#pragma omp parallel for schedule(static) if (n >= kMinParallel)
-  for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types[store.type[i]];
-    kick(store.v[i], store.f[i], 1.0 / t.mass, dt);
-    rotate_kick(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
-  }
-  stage_times.integrate += omp_get_wtime() - t0;
+  // The second half kick is done by the gather, particle by particle, as soon as its
+  // force is summed: one pass over the store less (the same operations on the same
+  // values as a loop of its own, so the same bits).
+  forces(true);
+  stage_times.forces += omp_get_wtime() - t1;
 }
 
-void System::compute_forces() {
-  // One dispatch per step into a loop specialised for the model variant (STYLE.md).
+bool System::spheres_only() const {
   bool spheres = true;
   for (const ParticleType& t : types) spheres = spheres && t.single_sphere;
-  const int variant = (params.memory ? 4 : 0) + (rolling_ ? 2 : 0) + (spheres ? 1 : 0);
+  return spheres;
+}
+
+void System::compute_forces() { forces(false); }
+
+void System::forces(bool kick) {
+  // One dispatch per step into a loop specialised for the model variant (STYLE.md).
+  const bool spheres = spheres_only();
+  if (contacts.lean() != (spheres && !rolling_))
+    throw std::logic_error("System: contact rows out of date (call prepare() after changing "
+                           "types or materials)");
+  const int variant = (params.memory ? 2 : 0) + (rolling_ ? 1 : 0);
+  if (spheres) {
+    switch (variant) {
+      case 0: sphere_forces<false, false>(kick); break;
+      case 1: sphere_forces<false, true>(kick); break;
+      case 2: sphere_forces<true, false>(kick); break;
+      default: sphere_forces<true, true>(kick); break;
+    }
+    return;
+  }
   switch (variant) {
-    case 0: compute_forces_impl<false, false, false>(); break;
-    case 1: compute_forces_impl<false, false, true>(); break;
-    case 2: compute_forces_impl<false, true, false>(); break;
-    case 3: compute_forces_impl<false, true, true>(); break;
-    case 4: compute_forces_impl<true, false, false>(); break;
-    case 5: compute_forces_impl<true, false, true>(); break;
-    case 6: compute_forces_impl<true, true, false>(); break;
-    default: compute_forces_impl<true, true, true>(); break;
+    case 0: compute_forces_impl<false, false>(kick); break;
+    case 1: compute_forces_impl<false, true>(kick); break;
+    case 2: compute_forces_impl<true, false>(kick); break;
+    default: compute_forces_impl<true, true>(kick); break;
   }
 }
 
-template <bool Memory, bool Rolling, bool SpheresOnly>
-void System::compute_forces_impl() {
-  const double dt = params.dt;
-  const std::size_t nt = types.size(), nw = walls.size();
-  const std::size_t np = contacts.pairs.size(), nwc = contacts.walls.size();
+template <bool Memory, bool Rolling>
+void System::compute_forces_impl(bool kick) {
   const std::size_t n = store.size();
-  const Vec3* x = store.x.data();
-  const Vec3* v = store.v.data();
-  const Vec3* w = store.w.data();
-  const Quat* q = store.q.data();
+  const double dt = params.dt;
   const std::uint16_t* type = store.type.data();
   ContactSet& cs = contacts;
-
-  const double* rad = radius_.data();
-  // SpheresOnly: every particle is one sphere at its centre of mass, so the piece is
-  // the particle (its radius is the bounding radius cached at the rebuild).
-  auto piece_centre = [&](std::uint32_t i, const ParticleType& t, std::uint16_t p) -> Vec3 {
-    if (SpheresOnly || t.single_sphere) return x[i];
-    return x[i] + q[i] * t.pieces[p].position;
-  };
-  auto piece_radius = [&](std::uint32_t i, const ParticleType& t, std::uint16_t p) -> double {
-    if constexpr (SpheresOnly) return rad[i];
-    return t.pieces[p].radius;
-  };
 
   NarrowStats stats_total;
 #pragma omp parallel if (n >= kMinParallel)
   {
     NarrowStats st;
-    if constexpr (!SpheresOnly) generic_contacts<Memory, Rolling>(st);
-#pragma omp for schedule(static) nowait
-    for (std::size_t k = 0; k < (SpheresOnly ? np : 0); ++k) {
-      const PairContact& pc = cs.pairs[k];
-      const std::uint32_t a = pc.a, b = pc.b;
-      const ParticleType& ta = types[type[a]];
-      const ParticleType& tb = types[type[b]];
-      const double ra = piece_radius(a, ta, pc.pa), rb = piece_radius(b, tb, pc.pb);
-      const Vec3 ca = piece_centre(a, ta, pc.pa);
-      const Vec3 cb = piece_centre(b, tb, pc.pb);
-      const Vec3 d = ca - cb;
-      const double rsum = ra + rb;
-      const double dist2 = d.squaredNorm();
-      ContactOutput& out = cs.pair_out[k];
-      if (dist2 >= rsum * rsum || dist2 == 0.0) {
-        cs.pair_active[k] = 0;
-        continue;
-      }
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      const double delta = rsum - dist;
-      // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
-      // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
-      const double sa = ra - 0.5 * delta, sb = rb - 0.5 * delta;
-      const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
-      const Vec3 w_rel = w[a] - w[b];
-      ContactHistory& h = cs.pair_hist[k];
-      if (!cs.pair_active[k]) {
-        h = ContactHistory{Vec3::Zero(), nrm, Vec3::Zero()};
-        cs.pair_active[k] = 1;
-      }
-      const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
-      const ContactForceOut fo = contact_force<Memory, Rolling>(
-          pp_coeffs_[ci], nrm, delta, v_rel, w_rel, pp_reff_[ci], dt, h);
-      const Vec3 nxf = nrm.cross(fo.force);
-      out.f = fo.force;
-      out.ta = fo.torque - sa * nxf;
-      out.tb = -sb * nxf - fo.torque;
-    }
-
-#pragma omp for schedule(static)
-    for (std::size_t k = 0; k < (SpheresOnly ? nwc : 0); ++k) {
-      const WallContact& wc = cs.walls[k];
-      const Wall& wall = walls[wc.wall];
-      const std::uint32_t i = wc.i;
-      const ParticleType& t = types[type[i]];
-      const double r = piece_radius(i, t, wc.piece);
-      const Vec3 c = piece_centre(i, t, wc.piece);
-      ContactOutput& out = cs.wall_out[k];
-      WallProximity pr{Vec3::UnitZ(), r};
-      if (wall.active) pr = wall_proximity(wall, c);
-      const double delta = r - pr.distance;
-      if (!wall.active || delta <= 0.0) {
-        cs.wall_active[k] = 0;
-        continue;
-      }
-      const Vec3 nrm = pr.normal;
-      const Vec3 pt = c - (r - 0.5 * delta) * nrm;
-      const Vec3 li = pt - x[i];
-      const Vec3 v_rel = v[i] + w[i].cross(li) - wall.velocity;
-      ContactHistory& h = cs.wall_hist[k];
-      if (!cs.wall_active[k]) {
-        h = ContactHistory{Vec3::Zero(), nrm, Vec3::Zero()};
-        cs.wall_active[k] = 1;
-      }
-      const ContactForceOut fo = contact_force<Memory, Rolling>(
-          pw_coeffs_[static_cast<std::size_t>(type[i]) * nw + wc.wall], nrm, delta, v_rel, w[i],
-          r, dt, h);
-      out.f = fo.force;
-      out.ta = li.cross(fo.force) + fo.torque;
-    }
+    generic_contacts<Memory, Rolling>(st);
 
     // Deterministic accumulation: each particle gathers its contacts in id order.
 #pragma omp for schedule(static)
@@ -371,8 +300,13 @@ void System::compute_forces_impl() {
         fsum += cs.wall_out[r].f;
         tsum += cs.wall_out[r].ta;
       }
-      store.f[i] = fsum + types[type[i]].mass * params.gravity;
+      const ParticleType& t = types[type[i]];
+      store.f[i] = fsum + t.mass * params.gravity;
       store.t[i] = tsum;
+      if (kick) {
+        tangle::kick(store.v[i], store.f[i], 1.0 / t.mass, dt);
+        rotate_kick(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+      }
     }
 #pragma omp critical(tangle_narrow_stats)
     stats_total += st;

@@ -29,9 +29,9 @@ struct SimParams {
 
 // Wall-clock seconds spent in each stage of the step, accumulated since the start.
 struct StageTimes {
-  double integrate = 0;  // both half steps, walls, displacement check
+  double integrate = 0;  // first half step (kick, drift), walls, displacement check
   double rebuild = 0;    // re-sort, cell grid, neighbour lists, history carry
-  double forces = 0;     // narrow phase, contact law, accumulation
+  double forces = 0;     // narrow phase, contact law, accumulation, second half kick
 };
 
 struct Diagnostics {
@@ -88,10 +88,19 @@ class System {
  private:
   void resolve_coefficients();
   void rebuild();
-  template <bool Memory, bool Rolling, bool SpheresOnly>
-  void compute_forces_impl();
+  bool spheres_only() const;
+  // compute_forces, and with kick the second half kick of the step in the same pass
+  // as the gather (each particle's own f and t, so the same bits as a separate loop).
+  void forces(bool kick);
+  template <bool Memory, bool Rolling>
+  void compute_forces_impl(bool kick);
   template <bool Memory, bool Rolling>
   void generic_contacts(NarrowStats& st);
+  // Every particle a single sphere: the pair loop, wall loop and gather of
+  // solver/sphere_forces.cpp (its own translation unit, so that GCC inlines the law and
+  // the Eigen helpers into it: in system.cpp its inlining limits are reached).
+  template <bool Memory, bool Rolling>
+  void sphere_forces(bool kick);
   std::vector<ConvexPiece> plates_;       // walls as GJK shapes (rectangles)
   std::vector<std::uint32_t> piece_offset_;  // first piece pose of each particle (storage order)
   std::vector<Pose> piece_pose_;             // world pose of every piece, this step
