@@ -58,31 +58,38 @@ inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
   q = Quat(ch * w - sh * v[k], nv.x(), nv.y(), nv.z());
 }
 
+// rotate_kick_drift of an isotropic body (a sphere), with its kick coefficient
+// kick_w = 0.5 dt / I computed by the caller (once per particle type, not per body).
+inline void rotate_kick_drift_isotropic(Quat& q, Vec3& omega, const Vec3& torque, double kick_w,
+                                        double dt) {
+  omega += kick_w * torque;
+  // Exact rotation by |omega| dt about omega. For the half angle h below 1e-3 (every
+  // DEM step: omega dt is tiny) the Taylor series to h^5 is exact to round-off
+  // (the next term is h^7/5040 < 2e-25) and saves the trigonometric calls.
+  const double w2 = omega.squaredNorm();
+  const double h2 = 0.25 * dt * dt * w2;
+  double c, s_over_w;  // cos(h), sin(h) / |omega|
+  if (h2 < 1e-6) {
+    c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 / 720.0));
+    s_over_w = 0.5 * dt * (1.0 - h2 * (1.0 / 6.0 - h2 / 120.0));
+  } else {
+    const double w = std::sqrt(w2), h = 0.5 * w * dt;
+    c = std::cos(h);
+    s_over_w = std::sin(h) / w;
+  }
+  const Vec3 axis = omega * s_over_w;
+  q = Quat(c, axis.x(), axis.y(), axis.z()) * q;
+  // One Newton step towards |q| = 1 instead of a square root and a division: q is
+  // a product of unit quaternions, off by round-off only, and the step squares it.
+  q.coeffs() *= 1.5 - 0.5 * q.squaredNorm();
+}
+
 // Half kick of the angular momentum by the world torque, then the free-rotor
 // drift over dt. omega is updated to the end-of-drift value.
 inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Vec3& inertia,
                               double dt, bool isotropic) {
   if (isotropic) {
-    omega += (0.5 * dt / inertia[0]) * torque;
-    // Exact rotation by |omega| dt about omega. For the half angle h below 1e-3 (every
-    // DEM step: omega dt is tiny) the Taylor series to h^5 is exact to round-off
-    // (the next term is h^7/5040 < 2e-25) and saves the trigonometric calls.
-    const double w2 = omega.squaredNorm();
-    const double h2 = 0.25 * dt * dt * w2;
-    double c, s_over_w;  // cos(h), sin(h) / |omega|
-    if (h2 < 1e-6) {
-      c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 / 720.0));
-      s_over_w = 0.5 * dt * (1.0 - h2 * (1.0 / 6.0 - h2 / 120.0));
-    } else {
-      const double w = std::sqrt(w2), h = 0.5 * w * dt;
-      c = std::cos(h);
-      s_over_w = std::sin(h) / w;
-    }
-    const Vec3 axis = omega * s_over_w;
-    q = Quat(c, axis.x(), axis.y(), axis.z()) * q;
-    // One Newton step towards |q| = 1 instead of a square root and a division: q is
-    // a product of unit quaternions, off by round-off only, and the step squares it.
-    q.coeffs() *= 1.5 - 0.5 * q.squaredNorm();
+    rotate_kick_drift_isotropic(q, omega, torque, 0.5 * dt / inertia[0], dt);
     return;
   }
   const Mat3 r = q.toRotationMatrix();

@@ -12,6 +12,7 @@
 // (TangentialHistory, SphereOutput: 104 B per row, not 144), with it the full one.
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -40,6 +41,7 @@ void System::sphere_forces(bool kick) {
   const ContactCoeffs* pp = pp_coeffs_.data();
   const double* pp_reff = pp_reff_.data();
   ContactSet& cs = contacts;
+  const KickCoeffs* kc = kick_coeffs();
   // Rolling friction needs the full rows (m_k, and a torque that is not -s n x f).
   using History = std::conditional_t<Rolling, ContactHistory, TangentialHistory>;
   History* hist;
@@ -160,16 +162,50 @@ void System::sphere_forces(bool kick) {
         fsum += cs.wall_out[r].f;
         tsum += cs.wall_out[r].ta;
       }
-      const ParticleType& t = types[type[i]];
-      const Vec3 f = fsum + t.mass * params.gravity;
+      const KickCoeffs& c = kc[type[i]];
+      const Vec3 f = fsum + c.weight;
       store.f[i] = f;
       store.t[i] = tsum;
       if (kick) {
-        tangle::kick(store.v[i], f, 1.0 / t.mass, dt);
-        rotate_kick(store.q[i], store.w[i], tsum, t.inertia, dt, t.isotropic);
+        tangle::kick(store.v[i], f, c.inv_m, dt);
+        // rotate_kick of an isotropic body, written out so that it is inlined.
+        if (c.isotropic)
+          store.w[i] += c.kick_w * tsum;
+        else
+          rotate_kick(store.q[i], store.w[i], tsum, types[type[i]].inertia, dt, false);
       }
     }
   }
+}
+
+double System::sphere_kick_drift() {
+  const double dt = params.dt;
+  const std::size_t n = store.size();
+  const KickCoeffs* kc = kick_coeffs();
+  double max_d2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kMinParallel)
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint16_t ty = store.type[i];
+    kick_drift(store.x[i], store.v[i], store.f[i], kc[ty].inv_m, dt);
+    if (kc[ty].isotropic)
+      rotate_kick_drift_isotropic(store.q[i], store.w[i], store.t[i], kc[ty].kick_w, dt);
+    else
+      rotate_kick_drift(store.q[i], store.w[i], store.t[i], types[ty].inertia, dt, false);
+    max_d2 = std::max(max_d2, (store.x[i] - store.x_ref[i]).squaredNorm());
+  }
+  return max_d2;
+}
+
+// The kick coefficients per type: 1 / m and 0.5 dt / I, the values the kernels would
+// compute per body (the same bits), once per step instead of two divisions per body.
+const System::KickCoeffs* System::kick_coeffs() {
+  kick_.resize(types.size());
+  for (std::size_t k = 0; k < types.size(); ++k) {
+    const ParticleType& t = types[k];
+    kick_[k] = KickCoeffs{1.0 / t.mass, 0.5 * params.dt / t.inertia[0], t.mass * params.gravity,
+                          t.isotropic};
+  }
+  return kick_.data();
 }
 
 template void System::sphere_forces<false, false>(bool);

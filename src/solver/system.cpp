@@ -193,16 +193,20 @@ void System::step() {
   // correctly rounded: sqrt of the max is the max of the sqrts).
   double max_disp = 0.0, max_d2 = 0.0;
   double t0 = omp_get_wtime();
+  if (spheres_only()) {
+    max_d2 = sphere_kick_drift();  // the same loop for spheres, inlined (sphere_forces.cpp)
+  } else {
 #pragma omp parallel for schedule(static) reduction(max : max_disp, max_d2) if (n >= kMinParallel)
-  for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types[store.type[i]];
-    kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
-    rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
-    const Vec3 dx = store.x[i] - store.x_ref[i];
-    if (t.rotation_arm > 0.0)
-      max_disp = std::max(max_disp, dx.norm() + t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]));
-    else
-      max_d2 = std::max(max_d2, dx.squaredNorm());
+    for (std::size_t i = 0; i < n; ++i) {
+      const ParticleType& t = types[store.type[i]];
+      kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
+      rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+      const Vec3 dx = store.x[i] - store.x_ref[i];
+      if (t.rotation_arm > 0.0)
+        max_disp = std::max(max_disp, dx.norm() + t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]));
+      else
+        max_d2 = std::max(max_d2, dx.squaredNorm());
+    }
   }
   max_disp = std::max(max_disp, std::sqrt(max_d2));
   for (Wall& w : walls) {

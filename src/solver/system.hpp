@@ -101,6 +101,17 @@ class System {
   // the Eigen helpers into it: in system.cpp its inlining limits are reached).
   template <bool Memory, bool Rolling>
   void sphere_forces(bool kick);
+  // The first half step (kick, drift) of a system of single spheres; returns the
+  // largest squared displacement since the last rebuild.
+  double sphere_kick_drift();
+  struct KickCoeffs {
+    double inv_m;   // 1 / m [1/kg]
+    double kick_w;  // 0.5 dt / I of an isotropic type [1/(kg m^2) s]
+    Vec3 weight;    // m g [N]
+    bool isotropic;
+  };
+  const KickCoeffs* kick_coeffs();
+  std::vector<KickCoeffs> kick_;
   std::vector<ConvexPiece> plates_;       // walls as GJK shapes (rectangles)
   std::vector<std::uint32_t> piece_offset_;  // first piece pose of each particle (storage order)
   std::vector<Pose> piece_pose_;             // world pose of every piece, this step
