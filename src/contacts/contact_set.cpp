@@ -94,7 +94,8 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     std::vector<ContactHistory>().swap(pair_hist);
     std::vector<ContactOutput>().swap(pair_out);
     sphere_hist.assign(pairs.size(), TangentialHistory{});
-    sphere_out.resize(pairs.size());
+    sphere_out.resize(pairs.size() + 1);
+    sphere_out.back() = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
   } else {
     std::vector<TangentialHistory>().swap(sphere_hist);
     std::vector<SphereOutput>().swap(sphere_out);

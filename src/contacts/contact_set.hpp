@@ -80,7 +80,8 @@ class ContactSet {
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   std::vector<ContactOutput> pair_out;
   std::vector<TangentialHistory> sphere_hist;
-  std::vector<SphereOutput> sphere_out;
+  std::vector<SphereOutput> sphere_out;  // one more than pairs: a zero row at the end,
+                                         // read by the branch-free gather for rows not touching
   // The piece pairs of one particle pair are contiguous: group g is
   // [group_start[g], group_start[g+1]). Duplicate contacts are merged within a group.
   std::vector<std::uint32_t> group_start;

@@ -42,6 +42,8 @@ void System::sphere_forces(bool kick) {
   const double* pp_reff = pp_reff_.data();
   ContactSet& cs = contacts;
   const KickCoeffs* kc = kick_coeffs();
+  const SphereOutput* sout = cs.sphere_out.data();
+  const std::uint32_t none = static_cast<std::uint32_t>(np);  // the lean layout's zero row
   // Rolling friction needs the full rows (m_k, and a torque that is not -s n x f).
   using History = std::conditional_t<Rolling, ContactHistory, TangentialHistory>;
   History* hist;
@@ -136,8 +138,8 @@ void System::sphere_forces(bool kick) {
       for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
         const std::uint32_t code = cs.inc[r];
         const std::uint32_t k = code >> 1;
-        if (!active[k]) continue;
         if constexpr (Rolling) {
+          if (!active[k]) continue;
           const ContactOutput& o = cs.pair_out[k];
           if (code & 1u) {
             fsum -= o.f;
@@ -147,13 +149,16 @@ void System::sphere_forces(bool kick) {
             tsum += o.ta;
           }
         } else {
-          // -s (n x f) with s = r - delta/2, written (delta/2 - r) (n x f): the same
-          // bits as -(s (n x f)).
-          const SphereOutput& o = cs.sphere_out[k];
-          if (code & 1u)
-            fsum -= o.f;
-          else
-            fsum += o.f;
+          // Without a branch: touching or not, and side a or b, are both close to a
+          // coin toss per incidence (42 % of the rows do not touch), and mispredicted
+          // branches cost more than the arithmetic. A row not touching reads the zero
+          // row at np (adding zeros leaves the sums' bits as they are); side b adds
+          // (-1) f, which is exactly fsum - f. The torque -s (n x f) with
+          // s = r - delta/2 is written (delta/2 - r) (n x f): the same bits.
+          const std::uint32_t touching = 0u - static_cast<std::uint32_t>(active[k] != 0);
+          const SphereOutput& o = sout[(k & touching) | (none & ~touching)];
+          const double side = 1.0 - 2.0 * static_cast<double>(code & 1u);
+          fsum += side * o.f;
           tsum += (o.half_delta - ri) * o.nxf;
         }
       }
