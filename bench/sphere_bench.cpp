@@ -1,7 +1,7 @@
 // Benchmarks of the sphere engine (issue 2), stage by stage and whole:
 //   BM_ContactForce  the contact law kernel on a stream of real contacts [ns/contact]
 //   BM_CellList      CellGrid::sort + store permutation + find_pairs [ns/particle]
-//   BM_HistoryCarry  ContactSet::collect_history + ContactSet::rebuild [ns/particle]
+//   BM_HistoryCarry  ContactSet::collect_carry + ContactSet::rebuild [ns/particle]
 //   BM_Forces        System::compute_forces (narrow phase + law + gather) [ns/particle]
 //   BM_Integrate     the rigid-body kernels of both Verlet halves, serial [ns/particle]
 //   BM_Step          System::step [ns/particle-step]
@@ -218,7 +218,7 @@ BENCHMARK(BM_CellList)
 
 // --- 3. history carry at a rebuild ---------------------------------------------------
 
-// collect_history (snapshot keyed by ids) then ContactSet::rebuild (new lists, carry
+// collect_carry (snapshot keyed by ids) then ContactSet::rebuild (new lists, carry
 // looked up per contact, transposed list). The store is not moved between iterations,
 // so every rebuild carries the same contacts.
 void BM_HistoryCarry(benchmark::State& state) {
@@ -228,22 +228,25 @@ void BM_HistoryCarry(benchmark::State& state) {
   const double rb = sys.types[0].bounding_radius;
   const double skin = sys.skin();
   std::vector<KeyedHistory> carry;
+  std::vector<SphereCarry> sphere_carry;
   std::vector<std::uint32_t> perm;
   std::vector<IndexPair> cand;
   CellGrid grid;
   // One rebuild as System::rebuild does it, so the lists match the store.
-  sys.contacts.collect_history(sys.store, carry);
+  sys.contacts.collect_carry(sys.store, carry, sphere_carry);
   grid.sort(sys.store.x, 2.0 * rb + skin, perm);
   sys.store.permute(perm);
   grid.find_pairs(sys.store.x, std::vector<double>(n, rb), skin, cand);
-  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean());
+  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean(),
+                       sphere_carry);
   double t_collect = 0, t_rebuild = 0;
   const Clock::time_point t0 = Clock::now();
   for (auto _ : state) {
     const Clock::time_point a = Clock::now();
-    sys.contacts.collect_history(sys.store, carry);
+    sys.contacts.collect_carry(sys.store, carry, sphere_carry);
     const Clock::time_point b = Clock::now();
-    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean());
+    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean(),
+                       sphere_carry);
     const Clock::time_point c = Clock::now();
     t_collect += std::chrono::duration<double>(b - a).count();
     t_rebuild += std::chrono::duration<double>(c - b).count();
@@ -254,7 +257,7 @@ void BM_HistoryCarry(benchmark::State& state) {
   state.counters["ns_per_particle"] = elapsed * per;
   state.counters["collect_ns"] = t_collect * per;
   state.counters["rebuild_ns"] = t_rebuild * per;
-  state.counters["carried_per_sphere"] = static_cast<double>(carry.size()) / n;
+  state.counters["carried_per_sphere"] = static_cast<double>(carry.size() + sphere_carry.size()) / n;
   state.counters["pair_rows_per_sphere"] = static_cast<double>(sys.contacts.pairs.size()) / n;
   state.counters["threads"] = omp_get_max_threads();
 }

@@ -3,6 +3,7 @@
 #include "kernels/box_sat.hpp"
 
 #include <algorithm>
+#include <optional>
 
 #include "solver/parallel.hpp"
 
@@ -25,32 +26,86 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
   }
 }
 
+void ContactSet::collect_carry(const ParticleStore& s, std::vector<KeyedHistory>& out,
+                               std::vector<SphereCarry>& sphere_out) const {
+  const std::size_t np = pairs.size(), nw = walls.size();
+  if (!lean_) {
+    const bool cached = pair_simplex.size() == np;
+    std::size_t count = 0;
+#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
+    for (std::size_t k = 0; k < np; ++k) count += pair_active[k] || (cached && pair_simplex[k] != 0);
+    for (std::size_t k = 0; k < nw; ++k) count += wall_active[k] != 0;
+    sphere_out.clear();
+    out.clear();
+    out.reserve(count);
+    collect_history(s, out);
+    return;
+  }
+  std::size_t count = 0, count_w = 0;
+#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
+  for (std::size_t k = 0; k < np; ++k) count += pair_active[k];
+  for (std::size_t k = 0; k < nw; ++k) count_w += wall_active[k] != 0;
+  sphere_out.clear();
+  sphere_out.reserve(count);
+  for (std::size_t k = 0; k < np; ++k) {
+    if (!pair_active[k]) continue;
+    const PairContact& p = pairs[k];
+    sphere_out.push_back({s.id[p.a], s.id[p.b], sphere_hist[k]});
+  }
+  out.clear();
+  out.reserve(count_w);
+  for (std::size_t k = 0; k < nw; ++k) {
+    if (!wall_active[k]) continue;
+    const WallContact& c = walls[k];
+    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k], 0u, true});
+  }
+}
+
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                          std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-                         double skin, std::span<const KeyedHistory> carry, bool lean) {
+                         double skin, std::span<const KeyedHistory> carry, bool lean,
+                         std::span<const SphereCarry> sphere_carry) {
   const std::size_t n = s.size();
 
-  // Carry rows by id_a (a counting sort), for the look-ups below.
+  // Carry rows by id_a (a counting sort), for the look-ups below. The index holds
+  // k for carry[k] and nk + j for sphere_carry[j].
   std::uint32_t max_id = 0;
   for (std::size_t k = 0; k < n; ++k) max_id = std::max(max_id, s.id[k]);
+  const std::uint32_t nk = static_cast<std::uint32_t>(carry.size());
+  const std::uint32_t nc = nk + static_cast<std::uint32_t>(sphere_carry.size());
+  auto carry_id_a = [&](std::uint32_t k) { return k < nk ? carry[k].id_a : sphere_carry[k - nk].id_a; };
   carry_start_.assign(static_cast<std::size_t>(max_id) + 2, 0);
-  for (const KeyedHistory& c : carry)
-    if (c.id_a <= max_id) ++carry_start_[c.id_a + 1];
+  for (std::uint32_t k = 0; k < nc; ++k)
+    if (carry_id_a(k) <= max_id) ++carry_start_[carry_id_a(k) + 1];
   for (std::size_t k = 0; k + 1 < carry_start_.size(); ++k) carry_start_[k + 1] += carry_start_[k];
-  carry_index_.resize(carry.size());
+  carry_index_.resize(nc);
   {
     std::vector<std::uint32_t> cursor(carry_start_.begin(), carry_start_.end() - 1);
-    for (std::uint32_t k = 0; k < carry.size(); ++k)
-      if (carry[k].id_a <= max_id) carry_index_[cursor[carry[k].id_a]++] = k;
+    for (std::uint32_t k = 0; k < nc; ++k)
+      if (carry_id_a(k) <= max_id) carry_index_[cursor[carry_id_a(k)]++] = k;
   }
+  // The carried record of a contact: its history (full or tangential), simplex and
+  // whether it touched.
+  struct Found {
+    const ContactHistory* h = nullptr;
+    const TangentialHistory* th = nullptr;
+    std::uint32_t simplex = 0;
+    bool active = false;
+  };
   auto find_carry = [&](std::uint32_t ia, std::uint32_t ib, std::uint16_t pa,
-                        std::uint16_t pb) -> const KeyedHistory* {
-    if (ia > max_id) return nullptr;
+                        std::uint16_t pb) -> std::optional<Found> {
+    if (ia > max_id) return std::nullopt;
     for (std::uint32_t r = carry_start_[ia]; r < carry_start_[ia + 1]; ++r) {
-      const KeyedHistory& c = carry[carry_index_[r]];
-      if (c.id_b == ib && c.pa == pa && c.pb == pb) return &c;
+      const std::uint32_t k = carry_index_[r];
+      if (k < nk) {
+        const KeyedHistory& c = carry[k];
+        if (c.id_b == ib && c.pa == pa && c.pb == pb) return Found{&c.h, nullptr, c.simplex, c.active};
+      } else {
+        const SphereCarry& c = sphere_carry[k - nk];
+        if (c.id_b == ib && pa == 0 && pb == 0) return Found{nullptr, &c.h, 0u, true};
+      }
     }
-    return nullptr;
+    return std::nullopt;
   };
 
   // Piece pairs of every candidate particle pair, oriented by id.
@@ -105,15 +160,15 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   pair_active.assign(pairs.size(), 0);
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const PairContact& p = pairs[k];
-    if (const KeyedHistory* c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
+    if (const std::optional<Found> c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
       pair_simplex[k] = c->simplex;
       if (c->active) {
         // The lean layout has no rolling slot: it is chosen only without rolling
-        // friction, where m_k stays zero.
+        // friction, where m_k stays zero (and a lean record only carries into it).
         if (lean)
-          sphere_hist[k] = TangentialHistory{c->h.delta_t, c->h.n_prev};
+          sphere_hist[k] = c->th ? *c->th : TangentialHistory{c->h->delta_t, c->h->n_prev};
         else
-          pair_hist[k] = c->h;
+          pair_hist[k] = c->th ? ContactHistory{c->th->delta_t, c->th->n_prev, Vec3::Zero()} : *c->h;
         pair_active[k] = 1;
       }
     }
@@ -143,8 +198,9 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   wall_out.resize(walls.size());
   for (std::size_t k = 0; k < walls.size(); ++k) {
     const WallContact& c = walls[k];
-    if (const KeyedHistory* h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag)) {
-      wall_hist[k] = h->h;
+    if (const std::optional<Found> h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag);
+        h && h->h) {
+      wall_hist[k] = *h->h;
       wall_active[k] = 1;
     }
   }

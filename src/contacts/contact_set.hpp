@@ -51,6 +51,14 @@ struct KeyedHistory {
   bool active = true;  // touching: h is meaningful
 };
 
+// The carry of a touching sphere pair in the lean layout (pieces 0, no simplex, no
+// rolling slot): 56 B where a KeyedHistory takes 96.
+struct SphereCarry {
+  std::uint32_t id_a, id_b;
+  TangentialHistory h;
+};
+static_assert(sizeof(SphereCarry) == 56);
+
 // Per-contact output of a step, kept for the gather, the diagnostics and the analysis.
 struct ContactOutput {
   Vec3 f;        // force on a (on the particle, for a wall contact) [N]
@@ -103,12 +111,21 @@ class ContactSet {
   // before the store is re-sorted). Pair contacts first, then wall contacts.
   void collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const;
 
+  // The snapshot a rebuild carries over, each vector sized exactly (one allocation,
+  // not a doubling series: at 10^6 spheres the carry is ~100-200 MB). The full layout:
+  // collect_history's records in `out`. The lean one: the touching pairs as SphereCarry
+  // in `sphere_out`, the wall contacts in `out`.
+  void collect_carry(const ParticleStore& s, std::vector<KeyedHistory>& out,
+                     std::vector<SphereCarry>& sphere_out) const;
+
   // Builds the lists for the current (already re-sorted) store from the candidate
-  // particle pairs, and restores the history of contacts found in `carry`. lean: the
-  // lean layout of the pair rows (every particle a single sphere, no rolling friction).
+  // particle pairs, and restores the history of contacts found in `carry` and
+  // `sphere_carry`. lean: the lean layout of the pair rows (every particle a single
+  // sphere, no rolling friction).
   void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-               double skin, std::span<const KeyedHistory> carry, bool lean);
+               double skin, std::span<const KeyedHistory> carry, bool lean,
+               std::span<const SphereCarry> sphere_carry = {});
 
   bool lean() const { return lean_; }
   // Row k in either layout: the force on a, the normal of the last evaluation, and

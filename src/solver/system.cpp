@@ -32,20 +32,6 @@ double quat_angle_bound(const Quat& a, const Quat& b) {
   const double c = std::sqrt(c2);
   return 2.0 * c + c * c2 / 6.0;
 }
-// The history snapshot of a rebuild (ContactSet::collect_history), sized exactly
-// first: one allocation per rebuild instead of a doubling series (at 10^6 spheres the
-// carry is ~200 MB).
-void collect_carry(const ContactSet& c, const ParticleStore& store, std::vector<KeyedHistory>& carry) {
-  const bool cached = c.pair_simplex.size() == c.pairs.size();
-  std::size_t count = 0;
-  const std::size_t np = c.pairs.size(), nw = c.walls.size();
-#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
-  for (std::size_t k = 0; k < np; ++k) count += c.pair_active[k] || (cached && c.pair_simplex[k] != 0);
-  for (std::size_t k = 0; k < nw; ++k) count += c.wall_active[k] != 0;
-  carry.clear();
-  carry.reserve(count);
-  c.collect_history(store, carry);
-}
 }  // namespace
 
 double System::min_contact_time(std::string* which) const {
@@ -152,9 +138,10 @@ void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
   skin_ = params.skin > 0.0 ? params.skin : 0.2 * min_bounding;
 
   if (carry.empty()) {
-    collect_carry(contacts, store, carry_);
+    contacts.collect_carry(store, carry_, sphere_carry_);
   } else {
     carry_.assign(carry.begin(), carry.end());
+    sphere_carry_.clear();
   }
   rebuild();
   if (!forces_valid) compute_forces();
@@ -177,10 +164,12 @@ void System::rebuild() {
   for (std::size_t i = 0; i < n; ++i)
     piece_offset_[i + 1] = piece_offset_[i] + static_cast<std::uint32_t>(types[store.type[i]].pieces.size());
   grid_.find_pairs(store.x, radius_, skin_, candidates_);
-  contacts.rebuild(store, types, walls, candidates_, skin_, carry_, spheres_only() && !rolling_);
-  // The carried history is needed only during the rebuild: ~200 B per sphere that
+  contacts.rebuild(store, types, walls, candidates_, skin_, carry_, spheres_only() && !rolling_,
+                   sphere_carry_);
+  // The carried history is needed only during the rebuild: ~120-200 B per sphere that
   // would otherwise stay resident between rebuilds (collect_carry sizes it again).
   std::vector<KeyedHistory>().swap(carry_);
+  std::vector<SphereCarry>().swap(sphere_carry_);
   wall_disp_ = 0.0;
   ++rebuild_count;
 }
@@ -223,7 +212,7 @@ void System::step() {
   stage_times.integrate += t1 - t0;
   // Pairs stay valid while 2 max_disp <= skin; walls while max_disp + wall_disp <= skin.
   if (max_disp > 0.5 * skin_ || wall_disp_ > 0.5 * skin_) {
-    collect_carry(contacts, store, carry_);
+    contacts.collect_carry(store, carry_, sphere_carry_);
     rebuild();
     t0 = omp_get_wtime();
     stage_times.rebuild += t0 - t1;

@@ -123,6 +123,7 @@ class System {
   std::vector<std::uint32_t> perm_;
   std::vector<IndexPair> candidates_;
   std::vector<KeyedHistory> carry_;
+  std::vector<SphereCarry> sphere_carry_;  // the lean layout's pair carry
   CellGrid grid_;
   double skin_ = 0.0;
   double max_bounding_ = 0.0;
