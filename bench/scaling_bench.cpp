@@ -157,7 +157,10 @@ std::vector<MemoryLine> memory_breakdown(const System& sys) {
     rs[k] = radius[perm[k]];
   }
   grid.find_pairs(xs, rs, sys.skin(), cand);
-  const std::size_t carried = sys.history().size();
+  // What a rebuild carries: the snapshot System::step takes (lean: SphereCarry records).
+  std::vector<KeyedHistory> carry;
+  std::vector<SphereCarry> sphere_carry;
+  sys.contacts.collect_carry(s, carry, sphere_carry);
   out.push_back({"System: radius, perm, piece offsets (12 B + 4 B per particle)",
                  static_cast<double>(n * (8 + 4 + 4))});
   if (!spheres) out.push_back({"System: piece poses (96 B per piece)", static_cast<double>(pieces * sizeof(Pose))});
@@ -167,8 +170,9 @@ std::vector<MemoryLine> memory_breakdown(const System& sys) {
                  static_cast<double>(cand.size() * sizeof(IndexPair)) * (2.0 - 1.0 / t)});
   out.push_back({"cell grid: cell of each particle + cell starts",
                  static_cast<double>(n * 4 + (grid.cell_count() + 1) * 4)});
-  out.push_back({"during a rebuild: carried history (KeyedHistory) + carry index",
-                 static_cast<double>(carried * (sizeof(KeyedHistory) + 4) + (n + 2) * 4)});
+  out.push_back({"during a rebuild: carry (KeyedHistory 96 B, SphereCarry 56 B) + index",
+                 static_cast<double>(bytes(carry) + bytes(sphere_carry) +
+                                     (carry.size() + sphere_carry.size()) * 4 + (n + 2) * 4)});
   return out;
 }
 

@@ -108,7 +108,14 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     return std::nullopt;
   };
 
-  // Piece pairs of every candidate particle pair, oriented by id.
+  // Piece pairs of every candidate particle pair, oriented by id. Spheres: one row and
+  // one group per candidate, so both are sized exactly instead of grown by doubling.
+  if (lean) {
+    if (pairs.capacity() < candidates.size()) std::vector<PairContact>().swap(pairs);
+    if (group_start.capacity() < candidates.size() + 1) std::vector<std::uint32_t>().swap(group_start);
+    pairs.reserve(candidates.size());
+    group_start.reserve(candidates.size() + 1);
+  }
   pairs.clear();
   group_start.clear();
   for (const IndexPair& cp : candidates) {
@@ -142,16 +149,22 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     if (group_start.back() == pairs.size()) group_start.pop_back();
   }
   group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
-  pair_axis.assign(pairs.size(), -1);
-  pair_simplex.assign(pairs.size(), 0u);
   lean_ = lean;
   if (lean) {
+    // Spheres have no separating axis or simplex to cache (5 B per row).
+    std::vector<std::int8_t>().swap(pair_axis);
+    std::vector<std::uint32_t>().swap(pair_simplex);
     std::vector<ContactHistory>().swap(pair_hist);
     std::vector<ContactOutput>().swap(pair_out);
     sphere_hist.assign(pairs.size(), TangentialHistory{});
+    // Sized exactly, freed before it grows (resize would double the capacity and copy).
+    if (sphere_out.capacity() < pairs.size() + 1) std::vector<SphereOutput>().swap(sphere_out);
+    sphere_out.reserve(pairs.size() + 1);
     sphere_out.resize(pairs.size() + 1);
     sphere_out.back() = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
   } else {
+    pair_axis.assign(pairs.size(), -1);
+    pair_simplex.assign(pairs.size(), 0u);
     std::vector<TangentialHistory>().swap(sphere_hist);
     std::vector<SphereOutput>().swap(sphere_out);
     pair_hist.assign(pairs.size(), ContactHistory{});
@@ -161,7 +174,7 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const PairContact& p = pairs[k];
     if (const std::optional<Found> c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
-      pair_simplex[k] = c->simplex;
+      if (!lean) pair_simplex[k] = c->simplex;
       if (c->active) {
         // The lean layout has no rolling slot: it is chosen only without rolling
         // friction, where m_k stays zero (and a lean record only carries into it).
@@ -233,6 +246,9 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   for (std::size_t i = 0; i < n; ++i)
     std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
               [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });
+  // The carry's index is needed only here (4 B per id and per carried contact).
+  std::vector<std::uint32_t>().swap(carry_start_);
+  std::vector<std::uint32_t>().swap(carry_index_);
 }
 
 std::size_t ContactSet::active_pair_count() const {

@@ -93,6 +93,7 @@ class ContactSet {
   // The piece pairs of one particle pair are contiguous: group g is
   // [group_start[g], group_start[g+1]). Duplicate contacts are merged within a group.
   std::vector<std::uint32_t> group_start;
+  // Narrow-phase caches of the full layout (empty in the lean one).
   std::vector<std::int8_t> pair_axis;     // cached separating axis of a box pair, -1: none
   std::vector<std::uint32_t> pair_simplex;  // cached GJK simplex (narrow_phase.hpp), 0: none
 
