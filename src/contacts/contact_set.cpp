@@ -41,17 +41,32 @@ void ContactSet::collect_carry(const ParticleStore& s, std::vector<KeyedHistory>
     collect_history(s, out);
     return;
   }
-  std::size_t count = 0, count_w = 0;
-#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
-  for (std::size_t k = 0; k < np; ++k) count += pair_active[k];
-  for (std::size_t k = 0; k < nw; ++k) count_w += wall_active[k] != 0;
-  sphere_out.clear();
-  sphere_out.reserve(count);
-  for (std::size_t k = 0; k < np; ++k) {
-    if (!pair_active[k]) continue;
-    const PairContact& p = pairs[k];
-    sphere_out.push_back({s.id[p.a], s.id[p.b], sphere_hist[k]});
+  // The touching pairs in row order, in parallel: a count per block of rows, the
+  // blocks' offsets, then each block writes its own (the same records in the same
+  // order for any thread count).
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t nb = (np + kBlock - 1) / kBlock;
+  std::vector<std::size_t> offset(nb + 1, 0);
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t b = 0; b < nb; ++b) {
+    std::size_t c = 0;
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) c += pair_active[k] != 0;
+    offset[b + 1] = c;
   }
+  for (std::size_t b = 0; b < nb; ++b) offset[b + 1] += offset[b];
+  std::vector<SphereCarry>().swap(sphere_out);
+  sphere_out.resize(offset[nb]);
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t b = 0; b < nb; ++b) {
+    std::size_t j = offset[b];
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) {
+      if (!pair_active[k]) continue;
+      const PairContact& p = pairs[k];
+      sphere_out[j++] = {s.id[p.a], s.id[p.b], sphere_hist[k]};
+    }
+  }
+  std::size_t count_w = 0;
+  for (std::size_t k = 0; k < nw; ++k) count_w += wall_active[k] != 0;
   out.clear();
   out.reserve(count_w);
   for (std::size_t k = 0; k < nw; ++k) {
@@ -118,7 +133,22 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   }
   pairs.clear();
   group_start.clear();
-  for (const IndexPair& cp : candidates) {
+  if (lean) {
+    // One sphere pair per candidate: a parallel map (every particle has one piece, so
+    // there is no piece-level cull).
+    const std::size_t nc = candidates.size();
+    pairs.resize(nc);
+    group_start.resize(nc + 1);
+#pragma omp parallel for schedule(static) if (nc >= kMinParallel)
+    for (std::size_t k = 0; k < nc; ++k) {
+      std::uint32_t a = candidates[k].first, b = candidates[k].second;
+      if (s.id[a] > s.id[b]) std::swap(a, b);
+      pairs[k] = {a, b, 0, 0};
+      group_start[k] = static_cast<std::uint32_t>(k);
+    }
+    group_start[nc] = static_cast<std::uint32_t>(nc);
+  }
+  for (const IndexPair& cp : (lean ? std::span<const IndexPair>{} : candidates)) {
     std::uint32_t a = cp.first, b = cp.second;
     if (s.id[a] > s.id[b]) std::swap(a, b);
     const ParticleType& ta = types[s.type[a]];
@@ -148,7 +178,7 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
       }
     if (group_start.back() == pairs.size()) group_start.pop_back();
   }
-  group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
+  if (!lean) group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
   lean_ = lean;
   if (lean) {
     // Spheres have no separating axis or simplex to cache (5 B per row).
@@ -171,7 +201,10 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     pair_out.resize(pairs.size());
   }
   pair_active.assign(pairs.size(), 0);
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
+  // The look-ups only read the carry: a parallel loop, each row written by one thread.
+  const std::size_t np = pairs.size();
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t k = 0; k < np; ++k) {
     const PairContact& p = pairs[k];
     if (const std::optional<Found> c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
       if (!lean) pair_simplex[k] = c->simplex;
