@@ -3,6 +3,7 @@
 #include "kernels/box_sat.hpp"
 
 #include <algorithm>
+#include <optional>
 
 #include "solver/parallel.hpp"
 
@@ -16,7 +17,7 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
     if (!pair_active[k] && simplex == 0) continue;
     const PairContact& p = pairs[k];
     out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb,
-                   pair_active[k] ? pair_hist[k] : ContactHistory{}, simplex, pair_active[k] != 0});
+                   pair_active[k] ? pair_history(k) : ContactHistory{}, simplex, pair_active[k] != 0});
   }
   for (std::size_t k = 0; k < walls.size(); ++k) {
     if (!wall_active[k]) continue;
@@ -25,38 +26,129 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
   }
 }
 
+void ContactSet::collect_carry(const ParticleStore& s, std::vector<KeyedHistory>& out,
+                               std::vector<SphereCarry>& sphere_out) const {
+  const std::size_t np = pairs.size(), nw = walls.size();
+  if (!lean_) {
+    const bool cached = pair_simplex.size() == np;
+    std::size_t count = 0;
+#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
+    for (std::size_t k = 0; k < np; ++k) count += pair_active[k] || (cached && pair_simplex[k] != 0);
+    for (std::size_t k = 0; k < nw; ++k) count += wall_active[k] != 0;
+    sphere_out.clear();
+    out.clear();
+    out.reserve(count);
+    collect_history(s, out);
+    return;
+  }
+  // The touching pairs in row order, in parallel: a count per block of rows, the
+  // blocks' offsets, then each block writes its own (the same records in the same
+  // order for any thread count).
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t nb = (np + kBlock - 1) / kBlock;
+  std::vector<std::size_t> offset(nb + 1, 0);
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t b = 0; b < nb; ++b) {
+    std::size_t c = 0;
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) c += pair_active[k] != 0;
+    offset[b + 1] = c;
+  }
+  for (std::size_t b = 0; b < nb; ++b) offset[b + 1] += offset[b];
+  std::vector<SphereCarry>().swap(sphere_out);
+  sphere_out.resize(offset[nb]);
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t b = 0; b < nb; ++b) {
+    std::size_t j = offset[b];
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) {
+      if (!pair_active[k]) continue;
+      const PairContact& p = pairs[k];
+      sphere_out[j++] = {s.id[p.a], s.id[p.b], sphere_hist[k]};
+    }
+  }
+  std::size_t count_w = 0;
+  for (std::size_t k = 0; k < nw; ++k) count_w += wall_active[k] != 0;
+  out.clear();
+  out.reserve(count_w);
+  for (std::size_t k = 0; k < nw; ++k) {
+    if (!wall_active[k]) continue;
+    const WallContact& c = walls[k];
+    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k], 0u, true});
+  }
+}
+
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                          std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-                         double skin, std::span<const KeyedHistory> carry) {
+                         double skin, std::span<const KeyedHistory> carry, bool lean,
+                         std::span<const SphereCarry> sphere_carry) {
   const std::size_t n = s.size();
 
-  // Carry rows by id_a (a counting sort), for the look-ups below.
+  // Carry rows by id_a (a counting sort), for the look-ups below. The index holds
+  // k for carry[k] and nk + j for sphere_carry[j].
   std::uint32_t max_id = 0;
   for (std::size_t k = 0; k < n; ++k) max_id = std::max(max_id, s.id[k]);
+  const std::uint32_t nk = static_cast<std::uint32_t>(carry.size());
+  const std::uint32_t nc = nk + static_cast<std::uint32_t>(sphere_carry.size());
+  auto carry_id_a = [&](std::uint32_t k) { return k < nk ? carry[k].id_a : sphere_carry[k - nk].id_a; };
   carry_start_.assign(static_cast<std::size_t>(max_id) + 2, 0);
-  for (const KeyedHistory& c : carry)
-    if (c.id_a <= max_id) ++carry_start_[c.id_a + 1];
+  for (std::uint32_t k = 0; k < nc; ++k)
+    if (carry_id_a(k) <= max_id) ++carry_start_[carry_id_a(k) + 1];
   for (std::size_t k = 0; k + 1 < carry_start_.size(); ++k) carry_start_[k + 1] += carry_start_[k];
-  carry_index_.resize(carry.size());
+  carry_index_.resize(nc);
   {
     std::vector<std::uint32_t> cursor(carry_start_.begin(), carry_start_.end() - 1);
-    for (std::uint32_t k = 0; k < carry.size(); ++k)
-      if (carry[k].id_a <= max_id) carry_index_[cursor[carry[k].id_a]++] = k;
+    for (std::uint32_t k = 0; k < nc; ++k)
+      if (carry_id_a(k) <= max_id) carry_index_[cursor[carry_id_a(k)]++] = k;
   }
+  // The carried record of a contact: its history (full or tangential), simplex and
+  // whether it touched.
+  struct Found {
+    const ContactHistory* h = nullptr;
+    const TangentialHistory* th = nullptr;
+    std::uint32_t simplex = 0;
+    bool active = false;
+  };
   auto find_carry = [&](std::uint32_t ia, std::uint32_t ib, std::uint16_t pa,
-                        std::uint16_t pb) -> const KeyedHistory* {
-    if (ia > max_id) return nullptr;
+                        std::uint16_t pb) -> std::optional<Found> {
+    if (ia > max_id) return std::nullopt;
     for (std::uint32_t r = carry_start_[ia]; r < carry_start_[ia + 1]; ++r) {
-      const KeyedHistory& c = carry[carry_index_[r]];
-      if (c.id_b == ib && c.pa == pa && c.pb == pb) return &c;
+      const std::uint32_t k = carry_index_[r];
+      if (k < nk) {
+        const KeyedHistory& c = carry[k];
+        if (c.id_b == ib && c.pa == pa && c.pb == pb) return Found{&c.h, nullptr, c.simplex, c.active};
+      } else {
+        const SphereCarry& c = sphere_carry[k - nk];
+        if (c.id_b == ib && pa == 0 && pb == 0) return Found{nullptr, &c.h, 0u, true};
+      }
     }
-    return nullptr;
+    return std::nullopt;
   };
 
-  // Piece pairs of every candidate particle pair, oriented by id.
+  // Piece pairs of every candidate particle pair, oriented by id. Spheres: one row and
+  // one group per candidate, so both are sized exactly instead of grown by doubling.
+  if (lean) {
+    if (pairs.capacity() < candidates.size()) std::vector<PairContact>().swap(pairs);
+    if (group_start.capacity() < candidates.size() + 1) std::vector<std::uint32_t>().swap(group_start);
+    pairs.reserve(candidates.size());
+    group_start.reserve(candidates.size() + 1);
+  }
   pairs.clear();
   group_start.clear();
-  for (const IndexPair& cp : candidates) {
+  if (lean) {
+    // One sphere pair per candidate: a parallel map (every particle has one piece, so
+    // there is no piece-level cull).
+    const std::size_t nc = candidates.size();
+    pairs.resize(nc);
+    group_start.resize(nc + 1);
+#pragma omp parallel for schedule(static) if (nc >= kMinParallel)
+    for (std::size_t k = 0; k < nc; ++k) {
+      std::uint32_t a = candidates[k].first, b = candidates[k].second;
+      if (s.id[a] > s.id[b]) std::swap(a, b);
+      pairs[k] = {a, b, 0, 0};
+      group_start[k] = static_cast<std::uint32_t>(k);
+    }
+    group_start[nc] = static_cast<std::uint32_t>(nc);
+  }
+  for (const IndexPair& cp : (lean ? std::span<const IndexPair>{} : candidates)) {
     std::uint32_t a = cp.first, b = cp.second;
     if (s.id[a] > s.id[b]) std::swap(a, b);
     const ParticleType& ta = types[s.type[a]];
@@ -86,18 +178,43 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
       }
     if (group_start.back() == pairs.size()) group_start.pop_back();
   }
-  group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
-  pair_axis.assign(pairs.size(), -1);
-  pair_simplex.assign(pairs.size(), 0u);
-  pair_hist.assign(pairs.size(), ContactHistory{});
+  if (!lean) group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
+  lean_ = lean;
+  if (lean) {
+    // Spheres have no separating axis or simplex to cache (5 B per row).
+    std::vector<std::int8_t>().swap(pair_axis);
+    std::vector<std::uint32_t>().swap(pair_simplex);
+    std::vector<ContactHistory>().swap(pair_hist);
+    std::vector<ContactOutput>().swap(pair_out);
+    sphere_hist.assign(pairs.size(), TangentialHistory{});
+    // Sized exactly, freed before it grows (resize would double the capacity and copy).
+    if (sphere_out.capacity() < pairs.size() + 1) std::vector<SphereOutput>().swap(sphere_out);
+    sphere_out.reserve(pairs.size() + 1);
+    sphere_out.resize(pairs.size() + 1);
+    sphere_out.back() = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
+  } else {
+    pair_axis.assign(pairs.size(), -1);
+    pair_simplex.assign(pairs.size(), 0u);
+    std::vector<TangentialHistory>().swap(sphere_hist);
+    std::vector<SphereOutput>().swap(sphere_out);
+    pair_hist.assign(pairs.size(), ContactHistory{});
+    pair_out.resize(pairs.size());
+  }
   pair_active.assign(pairs.size(), 0);
-  pair_out.resize(pairs.size());
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
+  // The look-ups only read the carry: a parallel loop, each row written by one thread.
+  const std::size_t np = pairs.size();
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t k = 0; k < np; ++k) {
     const PairContact& p = pairs[k];
-    if (const KeyedHistory* c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
-      pair_simplex[k] = c->simplex;
+    if (const std::optional<Found> c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
+      if (!lean) pair_simplex[k] = c->simplex;
       if (c->active) {
-        pair_hist[k] = c->h;
+        // The lean layout has no rolling slot: it is chosen only without rolling
+        // friction, where m_k stays zero (and a lean record only carries into it).
+        if (lean)
+          sphere_hist[k] = c->th ? *c->th : TangentialHistory{c->h->delta_t, c->h->n_prev};
+        else
+          pair_hist[k] = c->th ? ContactHistory{c->th->delta_t, c->th->n_prev, Vec3::Zero()} : *c->h;
         pair_active[k] = 1;
       }
     }
@@ -127,8 +244,9 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   wall_out.resize(walls.size());
   for (std::size_t k = 0; k < walls.size(); ++k) {
     const WallContact& c = walls[k];
-    if (const KeyedHistory* h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag)) {
-      wall_hist[k] = h->h;
+    if (const std::optional<Found> h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag);
+        h && h->h) {
+      wall_hist[k] = *h->h;
       wall_active[k] = 1;
     }
   }
@@ -161,6 +279,9 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   for (std::size_t i = 0; i < n; ++i)
     std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
               [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });
+  // The carry's index is needed only here (4 B per id and per carried contact).
+  std::vector<std::uint32_t>().swap(carry_start_);
+  std::vector<std::uint32_t>().swap(carry_index_);
 }
 
 std::size_t ContactSet::active_pair_count() const {
