@@ -271,7 +271,7 @@ inline std::array<Vec3, 4> incident_face(const Vec3& hi, const Pose& xi, const V
 // `split` tells whether the face was split.
 inline int incident_face_pieces(const Vec3& hi, const Pose& xi, const Vec3& e,
                                 const FaceSplit* splits, Vec3& outward,
-                                std::array<std::array<Vec3, 4>, 2>& out, bool& split) {
+                                std::array<std::array<Vec3, 4>, 3>& out, bool& split) {
   const Vec3 d = xi.rotation.transpose() * e;
   const int m = patch_detail::largest_abs(d);
   const int a = (m + 1) % 3, b = (m + 2) % 3;
@@ -279,17 +279,20 @@ inline int incident_face_pieces(const Vec3& hi, const Pose& xi, const Vec3& e,
   outward = (d[m] > 0.0 ? -1.0 : 1.0) * xi.rotation.col(m);
   const FaceSplit* f = splits ? &splits[2 * m + (d[m] > 0.0 ? 0 : 1)] : nullptr;
   split = f && f->along >= 0;
-  double lo[2][2] = {{-hi[a], -hi[b]}, {-hi[a], -hi[b]}}, up[2][2] = {{hi[a], hi[b]}, {hi[a], hi[b]}};
+  double lo[3][2] = {{-hi[a], -hi[b]}, {-hi[a], -hi[b]}, {-hi[a], -hi[b]}};
+  double up[3][2] = {{hi[a], hi[b]}, {hi[a], hi[b]}, {hi[a], hi[b]}};
   int count = 1;
   if (split) {
     const int j = f->along == a ? 0 : 1;
     up[0][j] = f->lo;
     lo[1][j] = f->hi;
+    lo[2][j] = f->lo;  // out[2]: the band itself
+    up[2][j] = f->hi;
     count = 2;
   }
   static constexpr double kSu[4] = {1.0, -1.0, -1.0, 1.0};
   static constexpr double kSv[4] = {1.0, 1.0, -1.0, -1.0};
-  for (int s = 0; s < count; ++s)
+  for (int s = 0; s < (split ? 3 : 1); ++s)
     for (int k = 0; k < 4; ++k) {
       Vec3 l;
       l[m] = side;
@@ -376,27 +379,64 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   const int u = (k + 1) % 3, v = (k + 2) % 3;
   const Vec3 o = x.position + (s * h[k]) * x.rotation.col(k);
   Vec3 n_inc;
-  std::array<std::array<Vec3, 4>, 2> inc;
+  std::array<std::array<Vec3, 4>, 3> inc;
   bool inc_split = false;
-  const int n_pieces = ref_b ? incident_face_pieces(ha, xa, e, split_a, n_inc, inc, inc_split)
-                             : incident_face_pieces(hb, xb, e, split_b, n_inc, inc, inc_split);
-  // The reference face, or the two strips of a split one.
+  int n_pieces = ref_b ? incident_face_pieces(ha, xa, e, split_a, n_inc, inc, inc_split)
+                       : incident_face_pieces(hb, xb, e, split_b, n_inc, inc, inc_split);
+  const Vec3 eu = x.rotation.col(u), ev = x.rotation.col(v);
+  // Bounding box, in the reference face's (u, v), of the corners of a quad.
+  auto uv_box = [&](const std::array<Vec3, 4>& q, double box[4]) {
+    box[0] = box[2] = 1e300;
+    box[1] = box[3] = -1e300;
+    for (const Vec3& y : q) {
+      const Vec3 d = y - o;
+      box[0] = std::min(box[0], d.dot(eu));
+      box[1] = std::max(box[1], d.dot(eu));
+      box[2] = std::min(box[2], d.dot(ev));
+      box[3] = std::max(box[3], d.dot(ev));
+    }
+  };
+  if (inc_split) {
+    // A band that lies off the reference face changes nothing: the whole face then.
+    double bb[4];
+    uv_box(inc[2], bb);
+    if (bb[1] < -h[u] || bb[0] > h[u] || bb[3] < -h[v] || bb[2] > h[v]) {
+      Vec3 n_whole;
+      inc[0] = ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
+      n_pieces = 1;
+      inc_split = false;
+    }
+  }
+  // The reference face, or the two strips of a split one (when the incident face comes
+  // over its band).
   const FaceSplit* ref_splits = ref_b ? split_b : split_a;
   const FaceSplit* fs = ref_splits ? &ref_splits[2 * k + (s > 0.0 ? 1 : 0)] : nullptr;
-  const bool ref_split = fs && fs->along >= 0;
+  bool ref_split = fs && fs->along >= 0;
   double rlo[2][2] = {{-h[u], -h[v]}, {-h[u], -h[v]}}, rup[2][2] = {{h[u], h[v]}, {h[u], h[v]}};
-  const int n_ref = ref_split ? 2 : 1;
   if (ref_split) {
     const int j = fs->along == u ? 0 : 1;
-    rup[0][j] = fs->lo;
-    rlo[1][j] = fs->hi;
+    double bb[4] = {1e300, -1e300, 1e300, -1e300};
+    for (int i = 0; i < n_pieces; ++i) {
+      double q[4];
+      uv_box(inc[i], q);
+      bb[0] = std::min(bb[0], q[0]);
+      bb[1] = std::max(bb[1], q[1]);
+      bb[2] = std::min(bb[2], q[2]);
+      bb[3] = std::max(bb[3], q[3]);
+    }
+    if (bb[2 * j + 1] < fs->lo || bb[2 * j] > fs->hi) {
+      ref_split = false;
+    } else {
+      rup[0][j] = fs->lo;
+      rlo[1][j] = fs->hi;
+    }
   }
+  const int n_ref = ref_split ? 2 : 1;
   const double w_face = smoothstep01((align - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
   const double s_faces = e.cross(n_inc).norm();
   const double wd = w_face * bed_weight(s_faces);
   const bool need_area = wd > 0.0, need_p = w_face - wd > 0.0;
   const double reach = ra + rb;
-  const Vec3 eu = x.rotation.col(u), ev = x.rotation.col(v);
   PatchSums sums;
   for (int r = 0; r < n_ref; ++r)
     for (int i = 0; i < n_pieces; ++i)
@@ -439,7 +479,7 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   const Vec3 ev = nrm.cross(eu);
   const Vec3 o = x.position - (x.position - q).dot(nrm) * nrm;
   Vec3 n_inc;
-  std::array<std::array<Vec3, 4>, 2> inc;
+  std::array<std::array<Vec3, 4>, 3> inc;
   bool inc_split = false;
   const int n_pieces = incident_face_pieces(h, x, nrm, split, n_inc, inc, inc_split);
   const double w_face =
