@@ -22,6 +22,7 @@ tangle_bench(cross_bench cross_bench.cpp)
 add_library(tangle_bench_packings STATIC bench_packings.cpp)
 target_link_libraries(tangle_bench_packings PUBLIC tangle_core)
 target_link_libraries(sphere_bench PRIVATE tangle_bench_packings)
+target_link_libraries(cross_bench PRIVATE tangle_bench_packings)
 # whole step over 1..nproc threads at 10^5 / 10^6, by stage, with memory per particle
 add_executable(scaling_bench scaling_bench.cpp)
 target_link_libraries(scaling_bench PRIVATE tangle_bench_packings)

@@ -1,12 +1,17 @@
-// The whole step on a column of the paper's crosses (Table I), 1 and 2 threads, with
-// the narrow-phase levels counted. The column is the flat lattice of fill_lattice
-// after 0.1 s of fall and impact (not yet the dense settled packing of issue 3).
+// The whole step of the paper's crosses (Table I), 1 and 2 threads, with the
+// narrow-phase levels counted:
+//  - BM_CrossStep: a column, the flat lattice of fill_lattice after 0.1 s of fall and
+//    impact (loose: ~3 contacts per cross);
+//  - BM_DenseCrossStep: the dense settled 10^4 crosses every benchmark shares
+//    (bench_packings.hpp: ~10 contacts per cross; set TANGLE_BENCH_CACHE to load it
+//    instead of building it, which takes minutes), issue 3's benchmark.
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
 #include <map>
 #include <memory>
 
+#include "bench_packings.hpp"
 #include "solver/scenes.hpp"
 
 namespace tangle {
@@ -31,10 +36,28 @@ const System& column(std::size_t n) {
   return *it->second;
 }
 
+const System& dense(std::size_t n) {
+  static std::map<std::size_t, std::unique_ptr<bench::Packing>> cache;
+  auto it = cache.find(n);
+  if (it == cache.end()) it = cache.emplace(n, bench::make_packing(bench::Shape::Cross, n)).first;
+  return it->second->sys;
+}
+
+void step_and_count(benchmark::State& state, System sys, std::size_t n, int threads);
+
 void BM_CrossStep(benchmark::State& state) {
   const std::size_t n = static_cast<std::size_t>(state.range(0));
-  const int threads = static_cast<int>(state.range(1));
-  System sys = column(n);
+  step_and_count(state, column(n), n, static_cast<int>(state.range(1)));
+}
+BENCHMARK(BM_CrossStep)->Args({3000, 1})->Args({3000, 2})->Iterations(300)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_DenseCrossStep(benchmark::State& state) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  step_and_count(state, dense(n), n, static_cast<int>(state.range(1)));
+}
+BENCHMARK(BM_DenseCrossStep)->Args({10000, 1})->Args({10000, 2})->Iterations(30)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void step_and_count(benchmark::State& state, System sys, std::size_t n, int threads) {
   omp_set_num_threads(threads);
   sys.narrow_stats = {};
   for (auto _ : state) sys.step();
@@ -52,7 +75,6 @@ void BM_CrossStep(benchmark::State& state) {
   state.counters["fallback"] = sys.narrow_stats.fallback / ps;
   state.counters["mean_speed"] = d.mean_speed;
 }
-BENCHMARK(BM_CrossStep)->Args({3000, 1})->Args({3000, 2})->Iterations(300)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace tangle
