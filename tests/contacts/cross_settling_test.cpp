@@ -16,6 +16,7 @@
 #include "io/case_file.hpp"
 #include "solver/dam_break.hpp"
 #include "solver/scenes.hpp"
+#include "support/table1_case.hpp"
 
 namespace tangle {
 namespace {
@@ -118,21 +119,7 @@ TEST_P(PouredColumn, ThirtyCrossesComeToRestAndStay) {
 name = "cross"
 shape = "cross"
 density = 770.0
-
-[materials.particle_particle]
-kn = 4.5e5
-en = 0.85
-kt = 300.0
-gamma_t = 1000.0
-mu = 0.46
-
-[materials.particle_wall]
-kn = 4.5e5
-en = 0.85
-kt = 300.0
-gamma_t = 1000.0
-mu = 0.62
-
+)" << test::kTable1Materials << R"(
 [box]
 length = 0.05
 width = 0.05

@@ -21,6 +21,7 @@
 #include "io/checkpoint.hpp"
 #include "solver/dam_break.hpp"
 #include "support/state_by_id.hpp"
+#include "support/table1_case.hpp"
 
 extern char** environ;
 
@@ -36,21 +37,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-const char* kMaterials = R"(
-[materials.particle_particle]
-kn = 4.5e5
-en = 0.85
-kt = 300.0
-gamma_t = 1000.0
-mu = 0.46
-
-[materials.particle_wall]
-kn = 4.5e5
-en = 0.85
-kt = 300.0
-gamma_t = 1000.0
-mu = 0.62
-)";
+const char* const kMaterials = test::kTable1Materials;
 
 std::string fmt_case_tail(std::size_t n);
 
