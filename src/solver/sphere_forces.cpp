@@ -10,6 +10,7 @@
 //
 // Rows come in two layouts (contact_set.hpp): without rolling friction the lean one
 // (TangentialHistory, SphereOutput: 104 B per row, not 144), with it the full one.
+#include <immintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -22,6 +23,140 @@
 #include "solver/system.hpp"
 
 namespace tangle {
+
+namespace {
+
+// Four touching lean rows with tangential memory and no rolling friction, as lanes of
+// AVX2 registers: the contact geometry, the kinematics and contact_force<true, false>
+// (kernels/contact_law.hpp) written out lane-wise, with its two branches (the flipped
+// normal of rotate_between, the Coulomb saturation) as selects. The same formulas,
+// the same order of operations in every lane (no FMA: -ffp-contract=off), so a lane's
+// result is a function of its own row only.
+struct SphereLanes {
+  using V = __m256d;
+  enum : int {
+    DX, DY, DZ, DIST2, RA, RB, VX, VY, VZ, WAX, WAY, WAZ, WBX, WBY, WBZ,
+    HX, HY, HZ, PX, PY, PZ, FRESH, KN, ETAN, KT, ETAT, MU, NF
+  };
+  alignas(32) double in[NF][4];
+  std::uint32_t row[4];
+
+  void load(int j, std::uint32_t k, const Vec3& d, double dist2, double ra, double rb,
+            const Vec3& dv, const Vec3& wa, const Vec3& wb, const TangentialHistory& h,
+            bool was_active, const ContactCoeffs& c) {
+    row[j] = k;
+    in[DX][j] = d.x(); in[DY][j] = d.y(); in[DZ][j] = d.z();
+    in[DIST2][j] = dist2; in[RA][j] = ra; in[RB][j] = rb;
+    in[VX][j] = dv.x(); in[VY][j] = dv.y(); in[VZ][j] = dv.z();
+    in[WAX][j] = wa.x(); in[WAY][j] = wa.y(); in[WAZ][j] = wa.z();
+    in[WBX][j] = wb.x(); in[WBY][j] = wb.y(); in[WBZ][j] = wb.z();
+    // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
+    const double keep = was_active ? 1.0 : 0.0;
+    in[HX][j] = was_active ? h.delta_t.x() : 0.0;
+    in[HY][j] = was_active ? h.delta_t.y() : 0.0;
+    in[HZ][j] = was_active ? h.delta_t.z() : 0.0;
+    in[PX][j] = was_active ? h.n_prev.x() : 0.0;
+    in[PY][j] = was_active ? h.n_prev.y() : 0.0;
+    in[PZ][j] = was_active ? h.n_prev.z() : 0.0;
+    in[FRESH][j] = 1.0 - keep;
+    in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
+    in[MU][j] = c.mu;
+  }
+  void copy_lane(int j, int from) {
+    for (int f = 0; f < NF; ++f) in[f][j] = in[f][from];
+    row[j] = row[from];
+  }
+
+  static V ld(const double* p) { return _mm256_load_pd(p); }
+  static V sel(V mask, V a, V b) { return _mm256_blendv_pd(b, a, mask); }  // mask ? a : b
+  static V bc(double s) { return _mm256_set1_pd(s); }
+
+  // Evaluates the four lanes; writes the history and output of the first `used` rows.
+  void eval(double dt, TangentialHistory* hist, SphereOutput* out, int used) const {
+    const V zero = _mm256_setzero_pd();
+    const V dx = ld(in[DX]), dy = ld(in[DY]), dz = ld(in[DZ]);
+    const V dist = _mm256_sqrt_pd(ld(in[DIST2]));
+    const V nx = dx / dist, ny = dy / dist, nz = dz / dist;
+    const V ra = ld(in[RA]), rb = ld(in[RB]);
+    const V delta = (ra + rb) - dist;
+    // Lever arms -sa n and sb n (the midpoint contact point, as in the scalar loop).
+    const V hd = bc(0.5) * delta;
+    const V sa = ra - hd, sb = rb - hd;
+    const V cx = sa * ld(in[WAX]) + sb * ld(in[WBX]);
+    const V cy = sa * ld(in[WAY]) + sb * ld(in[WBY]);
+    const V cz = sa * ld(in[WAZ]) + sb * ld(in[WBZ]);
+    // v_rel = (v_a - v_b) - (sa w_a + sb w_b) x n
+    const V vx = ld(in[VX]) - (cy * nz - cz * ny);
+    const V vy = ld(in[VY]) - (cz * nx - cx * nz);
+    const V vz = ld(in[VZ]) - (cx * ny - cy * nx);
+    // Eq. (5)
+    const V vn = (vx * nx + vy * ny) + vz * nz;
+    const V fn = _mm256_max_pd(ld(in[KN]) * delta - ld(in[ETAN]) * vn, zero);
+    const V tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
+    const V fmax = ld(in[MU]) * fn;
+    // Eq. (8): rotate delta_t from n_prev onto n (rotate_between), new contacts from n.
+    const V fresh = _mm256_cmp_pd(ld(in[FRESH]), zero, _CMP_NEQ_OQ);
+    const V px = sel(fresh, nx, ld(in[PX])), py = sel(fresh, ny, ld(in[PY])),
+            pz = sel(fresh, nz, ld(in[PZ]));
+    const V hx = ld(in[HX]), hy = ld(in[HY]), hz = ld(in[HZ]);
+    const V kx = py * nz - pz * ny, ky = pz * nx - px * nz, kz = px * ny - py * nx;
+    const V c = (px * nx + py * ny) + pz * nz;
+    const V kdv = (kx * hx + ky * hy) + kz * hz;
+    const V flip = _mm256_cmp_pd(c, bc(-1.0 + 1e-12), _CMP_LE_OQ);
+    // The lanes a select discards must not raise FP exceptions (the tests trap them):
+    // their divisors are replaced by 1.
+    const V one = bc(1.0);
+    const V qf = kdv / sel(flip, one, one + c);
+    V ddx = (c * hx + (ky * hz - kz * hy)) + kx * qf;
+    V ddy = (c * hy + (kz * hx - kx * hz)) + ky * qf;
+    V ddz = (c * hz + (kx * hy - ky * hx)) + kz * qf;
+    ddx = sel(flip, zero - hx, ddx);
+    ddy = sel(flip, zero - hy, ddy);
+    ddz = sel(flip, zero - hz, ddz);
+    // Strip the normal component, integrate v_t.
+    const V dn = (ddx * nx + ddy * ny) + ddz * nz;
+    const V vdt = bc(dt);
+    ddx = (ddx - dn * nx) + tx * vdt;
+    ddy = (ddy - dn * ny) + ty * vdt;
+    ddz = (ddz - dn * nz) + tz * vdt;
+    // Eq. (6)-(8): spring-dashpot, Coulomb-saturated along u_t,cumul.
+    const V kt = ld(in[KT]), etat = ld(in[ETAT]);
+    const V mkt = zero - kt;
+    V ftx = mkt * ddx - etat * tx, fty = mkt * ddy - etat * ty, ftz = mkt * ddz - etat * tz;
+    const V ft2 = (ftx * ftx + fty * fty) + ftz * ftz;
+    const V sat = _mm256_cmp_pd(ft2, fmax * fmax, _CMP_GT_OQ);
+    const V s = sel(sat, _mm256_sqrt_pd(ft2), one);
+    const V kts = sel(sat, kt, one);
+    const V ux = ftx / s, uy = fty / s, uz = ftz / s;
+    const V mf = zero - fmax;
+    ddx = sel(sat, (mf * ux - etat * tx) / kts, ddx);
+    ddy = sel(sat, (mf * uy - etat * ty) / kts, ddy);
+    ddz = sel(sat, (mf * uz - etat * tz) / kts, ddz);
+    ftx = sel(sat, fmax * ux, ftx);
+    fty = sel(sat, fmax * uy, fty);
+    ftz = sel(sat, fmax * uz, ftz);
+    const V fx = fn * nx + ftx, fy = fn * ny + fty, fz = fn * nz + ftz;
+    const V gx = ny * fz - nz * fy, gy = nz * fx - nx * fz, gz = nx * fy - ny * fx;
+
+    alignas(32) double o[13][4];
+    _mm256_store_pd(o[0], ddx); _mm256_store_pd(o[1], ddy); _mm256_store_pd(o[2], ddz);
+    _mm256_store_pd(o[3], nx); _mm256_store_pd(o[4], ny); _mm256_store_pd(o[5], nz);
+    _mm256_store_pd(o[6], fx); _mm256_store_pd(o[7], fy); _mm256_store_pd(o[8], fz);
+    _mm256_store_pd(o[9], gx); _mm256_store_pd(o[10], gy); _mm256_store_pd(o[11], gz);
+    _mm256_store_pd(o[12], hd);
+    for (int j = 0; j < used; ++j) {
+      TangentialHistory& h = hist[row[j]];
+      h.delta_t = Vec3(o[0][j], o[1][j], o[2][j]);
+      h.n_prev = Vec3(o[3][j], o[4][j], o[5][j]);
+      SphereOutput& so = out[row[j]];
+      so.f = Vec3(o[6][j], o[7][j], o[8][j]);
+      so.nxf = Vec3(o[9][j], o[10][j], o[11][j]);
+      so.half_delta = o[12][j];
+    }
+  }
+};
+
+}  // namespace
 
 template <bool Memory, bool Rolling>
 void System::sphere_forces(bool kick) {
@@ -54,47 +189,82 @@ void System::sphere_forces(bool kick) {
 
 #pragma omp parallel if (n >= kMinParallel)
   {
+    if constexpr (Memory && !Rolling) {
+      // The law on four touching rows at once (SphereLanes below): the distance test
+      // and the loads are scalar, per row; the rows that touch are queued, and each
+      // full queue of four is evaluated with AVX2. Every lane runs the same
+      // instructions (a partial queue is padded with copies of its first row), so a
+      // row's bits do not depend on its lane, its queue or the thread count.
+      SphereLanes q;
+      int cnt = 0;
 #pragma omp for schedule(static) nowait
-    for (std::size_t k = 0; k < np; ++k) {
-      const PairContact& pc = pairs[k];
-      const std::uint32_t a = pc.a, b = pc.b;
-      const double ra = rad[a], rb = rad[b];
-      const Vec3 d = x[a] - x[b];
-      const double rsum = ra + rb;
-      const double dist2 = d.squaredNorm();
-      if (dist2 >= rsum * rsum || dist2 == 0.0) {
-        active[k] = 0;
-        continue;
-      }
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      const double delta = rsum - dist;
-      // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
-      // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
-      const double half_delta = 0.5 * delta;
-      const double sa = ra - half_delta, sb = rb - half_delta;
-      const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
-      const Vec3 w_rel = w[a] - w[b];
-      History& h = hist[k];
-      if (!active[k]) {
-        h = History{};
-        h.n_prev = nrm;
+      for (std::size_t k = 0; k < np; ++k) {
+        const PairContact& pc = pairs[k];
+        const std::uint32_t a = pc.a, b = pc.b;
+        const double ra = rad[a], rb = rad[b];
+        const Vec3 d = x[a] - x[b];
+        const double rsum = ra + rb;
+        const double dist2 = d.squaredNorm();
+        if (dist2 >= rsum * rsum || dist2 == 0.0) {
+          active[k] = 0;
+          continue;
+        }
+        const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+        q.load(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb, v[a] - v[b], w[a], w[b],
+               hist[k], active[k] != 0, pp[ci]);
         active[k] = 1;
+        if (++cnt == 4) {
+          q.eval(dt, hist, cs.sphere_out.data(), 4);
+          cnt = 0;
+        }
       }
-      const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
-      const ContactForceOut fo =
-          contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
-      const Vec3 nxf = nrm.cross(fo.force);
-      if constexpr (Rolling) {
-        ContactOutput& out = cs.pair_out[k];
-        out.f = fo.force;
-        out.ta = fo.torque - sa * nxf;
-        out.tb = -sb * nxf - fo.torque;
-      } else {
-        SphereOutput& out = cs.sphere_out[k];
-        out.f = fo.force;
-        out.nxf = nxf;
-        out.half_delta = half_delta;
+      if (cnt > 0) {
+        for (int j = cnt; j < 4; ++j) q.copy_lane(j, 0);
+        q.eval(dt, hist, cs.sphere_out.data(), cnt);
+      }
+    } else {
+#pragma omp for schedule(static) nowait
+      for (std::size_t k = 0; k < np; ++k) {
+        const PairContact& pc = pairs[k];
+        const std::uint32_t a = pc.a, b = pc.b;
+        const double ra = rad[a], rb = rad[b];
+        const Vec3 d = x[a] - x[b];
+        const double rsum = ra + rb;
+        const double dist2 = d.squaredNorm();
+        if (dist2 >= rsum * rsum || dist2 == 0.0) {
+          active[k] = 0;
+          continue;
+        }
+        const double dist = std::sqrt(dist2);
+        const Vec3 nrm = d / dist;
+        const double delta = rsum - dist;
+        // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
+        // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
+        const double half_delta = 0.5 * delta;
+        const double sa = ra - half_delta, sb = rb - half_delta;
+        const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
+        const Vec3 w_rel = w[a] - w[b];
+        History& h = hist[k];
+        if (!active[k]) {
+          h = History{};
+          h.n_prev = nrm;
+          active[k] = 1;
+        }
+        const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+        const ContactForceOut fo =
+            contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
+        const Vec3 nxf = nrm.cross(fo.force);
+        if constexpr (Rolling) {
+          ContactOutput& out = cs.pair_out[k];
+          out.f = fo.force;
+          out.ta = fo.torque - sa * nxf;
+          out.tb = -sb * nxf - fo.torque;
+        } else {
+          SphereOutput& out = cs.sphere_out[k];
+          out.f = fo.force;
+          out.nxf = nxf;
+          out.half_delta = half_delta;
+        }
       }
     }
 
