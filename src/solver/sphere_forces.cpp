@@ -51,14 +51,9 @@ struct SphereLanes {
     in[WAX][j] = wa.x(); in[WAY][j] = wa.y(); in[WAZ][j] = wa.z();
     in[WBX][j] = wb.x(); in[WBY][j] = wb.y(); in[WBZ][j] = wb.z();
     // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
-    const double keep = was_active ? 1.0 : 0.0;
-    in[HX][j] = was_active ? h.delta_t.x() : 0.0;
-    in[HY][j] = was_active ? h.delta_t.y() : 0.0;
-    in[HZ][j] = was_active ? h.delta_t.z() : 0.0;
-    in[PX][j] = was_active ? h.n_prev.x() : 0.0;
-    in[PY][j] = was_active ? h.n_prev.y() : 0.0;
-    in[PZ][j] = was_active ? h.n_prev.z() : 0.0;
-    in[FRESH][j] = 1.0 - keep;
+    in[HX][j] = h.delta_t.x(); in[HY][j] = h.delta_t.y(); in[HZ][j] = h.delta_t.z();
+    in[PX][j] = h.n_prev.x(); in[PY][j] = h.n_prev.y(); in[PZ][j] = h.n_prev.z();
+    in[FRESH][j] = was_active ? 0.0 : 1.0;
     in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
     in[MU][j] = c.mu;
   }
@@ -98,7 +93,8 @@ struct SphereLanes {
     const V fresh = _mm256_cmp_pd(ld(in[FRESH]), zero, _CMP_NEQ_OQ);
     const V px = sel(fresh, nx, ld(in[PX])), py = sel(fresh, ny, ld(in[PY])),
             pz = sel(fresh, nz, ld(in[PZ]));
-    const V hx = ld(in[HX]), hy = ld(in[HY]), hz = ld(in[HZ]);
+    const V hx = sel(fresh, zero, ld(in[HX])), hy = sel(fresh, zero, ld(in[HY])),
+            hz = sel(fresh, zero, ld(in[HZ]));
     const V kx = py * nz - pz * ny, ky = pz * nx - px * nz, kz = px * ny - py * nx;
     const V c = (px * nx + py * ny) + pz * nz;
     const V kdv = (kx * hx + ky * hy) + kz * hz;
@@ -205,15 +201,16 @@ void System::sphere_forces(bool kick) {
         const Vec3 d = x[a] - x[b];
         const double rsum = ra + rb;
         const double dist2 = d.squaredNorm();
-        if (dist2 >= rsum * rsum || dist2 == 0.0) {
-          active[k] = 0;
-          continue;
-        }
+        // Without a branch on the test (42 % of the rows do not touch: a coin toss for
+        // the predictor): every row is written into the next lane, and only a touching
+        // one advances the queue.
+        const bool touching = (dist2 < rsum * rsum) & (dist2 != 0.0);
         const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
         q.load(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb, v[a] - v[b], w[a], w[b],
                hist[k], active[k] != 0, pp[ci]);
-        active[k] = 1;
-        if (++cnt == 4) {
+        active[k] = touching;
+        cnt += touching;
+        if (cnt == 4) {
           q.eval(dt, hist, cs.sphere_out.data(), 4);
           cnt = 0;
         }
