@@ -10,6 +10,11 @@
 //
 // Rows come in two layouts (contact_set.hpp): without rolling friction the lean one
 // (TangentialHistory, SphereOutput: 104 B per row, not 144), with it the full one.
+// GCC 12's AVX-512 headers warn of an uninitialised pass-through operand of their
+// masked builtins (_mm512_undefined_pd, GCC bug 105593): a false positive.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 #include <omp.h>
 
@@ -26,20 +31,62 @@ namespace tangle {
 
 namespace {
 
-// Four touching lean rows with tangential memory and no rolling friction, as lanes of
-// AVX2 registers: the contact geometry, the kinematics and contact_force<true, false>
-// (kernels/contact_law.hpp) written out lane-wise, with its two branches (the flipped
+// L touching lean rows with tangential memory and no rolling friction, as the lanes
+// of vector registers (LaneIsa: 8 with AVX-512, 4 with AVX2): the contact geometry,
+// the kinematics and contact_force<true, false> (kernels/contact_law.hpp) written out
+// lane-wise, with its two branches (the flipped
 // normal of rotate_between, the Coulomb saturation) as selects. The same formulas,
 // the same order of operations in every lane (no FMA: -ffp-contract=off), so a lane's
 // result is a function of its own row only.
-struct SphereLanes {
+#if defined(__AVX512F__) && !defined(TANGLE_SPHERE_AVX2)
+#define TANGLE_SPHERE_LANES 1
+struct LaneIsa {  // eight lanes of an AVX-512 register
+  using V = __m512d;
+  using M = __mmask8;
+  static constexpr int L = 8;
+  static V ld(const double* p) { return _mm512_load_pd(p); }
+  static void st(double* p, V a) { _mm512_store_pd(p, a); }
+  static V bc(double s) { return _mm512_set1_pd(s); }
+  static V zero() { return _mm512_setzero_pd(); }
+  static V sqrt(V a) { return _mm512_sqrt_pd(a); }
+  static V max(V a, V b) { return _mm512_max_pd(a, b); }
+  static M le(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+  static M gt(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+  static M ne(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_NEQ_OQ); }
+  static V sel(M m, V a, V b) { return _mm512_mask_blend_pd(m, b, a); }  // m ? a : b
+};
+#elif defined(__AVX2__)
+#define TANGLE_SPHERE_LANES 1
+struct LaneIsa {  // four lanes of an AVX2 register
   using V = __m256d;
+  using M = __m256d;
+  static constexpr int L = 4;
+  static V ld(const double* p) { return _mm256_load_pd(p); }
+  static void st(double* p, V a) { _mm256_store_pd(p, a); }
+  static V bc(double s) { return _mm256_set1_pd(s); }
+  static V zero() { return _mm256_setzero_pd(); }
+  static V sqrt(V a) { return _mm256_sqrt_pd(a); }
+  static V max(V a, V b) { return _mm256_max_pd(a, b); }
+  static M le(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+  static M gt(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+  static M ne(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_NEQ_OQ); }
+  static V sel(M m, V a, V b) { return _mm256_blendv_pd(b, a, m); }  // m ? a : b
+};
+#else
+#define TANGLE_SPHERE_LANES 0  // no vector ISA: the scalar loop
+#endif
+
+#if TANGLE_SPHERE_LANES
+struct SphereLanes {
+  using V = LaneIsa::V;
+  using M = LaneIsa::M;
+  static constexpr int L = LaneIsa::L;
   enum : int {
     DX, DY, DZ, DIST2, RA, RB, VX, VY, VZ, WAX, WAY, WAZ, WBX, WBY, WBZ,
     HX, HY, HZ, PX, PY, PZ, FRESH, KN, ETAN, KT, ETAT, MU, NF
   };
-  alignas(32) double in[NF][4];
-  std::uint32_t row[4];
+  alignas(64) double in[NF][L];
+  std::uint32_t row[L];
 
   void load(int j, std::uint32_t k, const Vec3& d, double dist2, double ra, double rb,
             const Vec3& dv, const Vec3& wa, const Vec3& wb, const TangentialHistory& h,
@@ -62,15 +109,15 @@ struct SphereLanes {
     row[j] = row[from];
   }
 
-  static V ld(const double* p) { return _mm256_load_pd(p); }
-  static V sel(V mask, V a, V b) { return _mm256_blendv_pd(b, a, mask); }  // mask ? a : b
-  static V bc(double s) { return _mm256_set1_pd(s); }
+  static V ld(const double* p) { return LaneIsa::ld(p); }
+  static V sel(M m, V a, V b) { return LaneIsa::sel(m, a, b); }
+  static V bc(double s) { return LaneIsa::bc(s); }
 
-  // Evaluates the four lanes; writes the history and output of the first `used` rows.
+  // Evaluates the L lanes; writes the history and output of the first `used` rows.
   void eval(double dt, TangentialHistory* hist, SphereOutput* out, int used) const {
-    const V zero = _mm256_setzero_pd();
+    const V zero = LaneIsa::zero();
     const V dx = ld(in[DX]), dy = ld(in[DY]), dz = ld(in[DZ]);
-    const V dist = _mm256_sqrt_pd(ld(in[DIST2]));
+    const V dist = LaneIsa::sqrt(ld(in[DIST2]));
     const V nx = dx / dist, ny = dy / dist, nz = dz / dist;
     const V ra = ld(in[RA]), rb = ld(in[RB]);
     const V delta = (ra + rb) - dist;
@@ -86,11 +133,11 @@ struct SphereLanes {
     const V vz = ld(in[VZ]) - (cx * ny - cy * nx);
     // Eq. (5)
     const V vn = (vx * nx + vy * ny) + vz * nz;
-    const V fn = _mm256_max_pd(ld(in[KN]) * delta - ld(in[ETAN]) * vn, zero);
+    const V fn = LaneIsa::max(ld(in[KN]) * delta - ld(in[ETAN]) * vn, zero);
     const V tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
     const V fmax = ld(in[MU]) * fn;
     // Eq. (8): rotate delta_t from n_prev onto n (rotate_between), new contacts from n.
-    const V fresh = _mm256_cmp_pd(ld(in[FRESH]), zero, _CMP_NEQ_OQ);
+    const M fresh = LaneIsa::ne(ld(in[FRESH]), zero);
     const V px = sel(fresh, nx, ld(in[PX])), py = sel(fresh, ny, ld(in[PY])),
             pz = sel(fresh, nz, ld(in[PZ]));
     const V hx = sel(fresh, zero, ld(in[HX])), hy = sel(fresh, zero, ld(in[HY])),
@@ -98,7 +145,7 @@ struct SphereLanes {
     const V kx = py * nz - pz * ny, ky = pz * nx - px * nz, kz = px * ny - py * nx;
     const V c = (px * nx + py * ny) + pz * nz;
     const V kdv = (kx * hx + ky * hy) + kz * hz;
-    const V flip = _mm256_cmp_pd(c, bc(-1.0 + 1e-12), _CMP_LE_OQ);
+    const M flip = LaneIsa::le(c, bc(-1.0 + 1e-12));
     // The lanes a select discards must not raise FP exceptions (the tests trap them):
     // their divisors are replaced by 1.
     const V one = bc(1.0);
@@ -120,8 +167,8 @@ struct SphereLanes {
     const V mkt = zero - kt;
     V ftx = mkt * ddx - etat * tx, fty = mkt * ddy - etat * ty, ftz = mkt * ddz - etat * tz;
     const V ft2 = (ftx * ftx + fty * fty) + ftz * ftz;
-    const V sat = _mm256_cmp_pd(ft2, fmax * fmax, _CMP_GT_OQ);
-    const V s = sel(sat, _mm256_sqrt_pd(ft2), one);
+    const M sat = LaneIsa::gt(ft2, fmax * fmax);
+    const V s = sel(sat, LaneIsa::sqrt(ft2), one);
     const V kts = sel(sat, kt, one);
     const V ux = ftx / s, uy = fty / s, uz = ftz / s;
     const V mf = zero - fmax;
@@ -134,12 +181,12 @@ struct SphereLanes {
     const V fx = fn * nx + ftx, fy = fn * ny + fty, fz = fn * nz + ftz;
     const V gx = ny * fz - nz * fy, gy = nz * fx - nx * fz, gz = nx * fy - ny * fx;
 
-    alignas(32) double o[13][4];
-    _mm256_store_pd(o[0], ddx); _mm256_store_pd(o[1], ddy); _mm256_store_pd(o[2], ddz);
-    _mm256_store_pd(o[3], nx); _mm256_store_pd(o[4], ny); _mm256_store_pd(o[5], nz);
-    _mm256_store_pd(o[6], fx); _mm256_store_pd(o[7], fy); _mm256_store_pd(o[8], fz);
-    _mm256_store_pd(o[9], gx); _mm256_store_pd(o[10], gy); _mm256_store_pd(o[11], gz);
-    _mm256_store_pd(o[12], hd);
+    alignas(64) double o[13][L];
+    LaneIsa::st(o[0], ddx); LaneIsa::st(o[1], ddy); LaneIsa::st(o[2], ddz);
+    LaneIsa::st(o[3], nx); LaneIsa::st(o[4], ny); LaneIsa::st(o[5], nz);
+    LaneIsa::st(o[6], fx); LaneIsa::st(o[7], fy); LaneIsa::st(o[8], fz);
+    LaneIsa::st(o[9], gx); LaneIsa::st(o[10], gy); LaneIsa::st(o[11], gz);
+    LaneIsa::st(o[12], hd);
     for (int j = 0; j < used; ++j) {
       TangentialHistory& h = hist[row[j]];
       h.delta_t = Vec3(o[0][j], o[1][j], o[2][j]);
@@ -151,6 +198,8 @@ struct SphereLanes {
     }
   }
 };
+
+#endif  // TANGLE_SPHERE_LANES
 
 }  // namespace
 
@@ -185,12 +234,16 @@ void System::sphere_forces(bool kick) {
 
 #pragma omp parallel if (n >= kMinParallel)
   {
+#if TANGLE_SPHERE_LANES
     if constexpr (Memory && !Rolling) {
-      // The law on four touching rows at once (SphereLanes below): the distance test
+      constexpr int L = SphereLanes::L;
+      // The law on L touching rows at once (SphereLanes above): the distance test
       // and the loads are scalar, per row; the rows that touch are queued, and each
-      // full queue of four is evaluated with AVX2. Every lane runs the same
-      // instructions (a partial queue is padded with copies of its first row), so a
-      // row's bits do not depend on its lane, its queue or the thread count.
+      // full queue of L is evaluated lane-wise (8 lanes of AVX-512 measured faster than
+      // 4 of AVX2 on the EPYC: the law is a long chain of sqrt and divisions). Every
+      // lane runs the same instructions (a partial queue is padded with copies of its
+      // first row), so a row's bits do not depend on its lane, its queue or the thread
+      // count.
       SphereLanes q;
       int cnt = 0;
 #pragma omp for schedule(static) nowait
@@ -210,16 +263,18 @@ void System::sphere_forces(bool kick) {
                hist[k], active[k] != 0, pp[ci]);
         active[k] = touching;
         cnt += touching;
-        if (cnt == 4) {
-          q.eval(dt, hist, cs.sphere_out.data(), 4);
+        if (cnt == L) {
+          q.eval(dt, hist, cs.sphere_out.data(), L);
           cnt = 0;
         }
       }
       if (cnt > 0) {
-        for (int j = cnt; j < 4; ++j) q.copy_lane(j, 0);
+        for (int j = cnt; j < L; ++j) q.copy_lane(j, 0);
         q.eval(dt, hist, cs.sphere_out.data(), cnt);
       }
-    } else {
+    } else
+#endif
+    {
 #pragma omp for schedule(static) nowait
       for (std::size_t k = 0; k < np; ++k) {
         const PairContact& pc = pairs[k];
