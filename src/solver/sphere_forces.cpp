@@ -356,6 +356,32 @@ void System::sphere_forces(bool kick) {
     for (std::size_t i = 0; i < n; ++i) {
       Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
       const double ri = rad[i];
+#if TANGLE_SPHERE_LANES
+      if constexpr (!Rolling) {
+        // The lean gather below in 4-wide registers: (f, nxf.x) and (nxf, delta/2) of a
+        // row are each four contiguous doubles, the fourth lane unused. Every used lane
+        // does the scalar loop's operations in its order: the same bits.
+        __m256d f4 = _mm256_setzero_pd(), t4 = _mm256_setzero_pd();
+        const __m256d vri = _mm256_set1_pd(ri);
+        for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
+          const std::uint32_t code = cs.inc[r];
+          const std::uint32_t k = code >> 1;
+          const std::uint32_t touching = 0u - static_cast<std::uint32_t>(active[k] != 0);
+          const SphereOutput& o = sout[(k & touching) | (none & ~touching)];
+          const __m256d side = _mm256_set1_pd(1.0 - 2.0 * static_cast<double>(code & 1u));
+          const __m256d of = _mm256_loadu_pd(o.f.data());
+          const __m256d on = _mm256_loadu_pd(o.nxf.data());  // n x f, delta/2
+          const __m256d sc = _mm256_permute4x64_pd(on, 0xFF) - vri;
+          f4 = f4 + side * of;
+          t4 = t4 + sc * on;
+        }
+        alignas(32) double fb[4], tb[4];
+        _mm256_store_pd(fb, f4);
+        _mm256_store_pd(tb, t4);
+        fsum = Vec3(fb[0], fb[1], fb[2]);
+        tsum = Vec3(tb[0], tb[1], tb[2]);
+      } else
+#endif
       // Only touching contacts have an output this step.
       for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
         const std::uint32_t code = cs.inc[r];
