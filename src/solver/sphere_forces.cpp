@@ -10,6 +10,12 @@
 //
 // Rows come in two layouts (contact_set.hpp): without rolling friction the lean one
 // (TangentialHistory, SphereOutput: 104 B per row, not 144), with it the full one.
+// GCC 12's AVX-512 headers warn of an uninitialised pass-through operand of their
+// masked builtins (_mm512_undefined_pd, GCC bug 105593): a false positive.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <immintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -22,6 +28,180 @@
 #include "solver/system.hpp"
 
 namespace tangle {
+
+namespace {
+
+// L touching lean rows with tangential memory and no rolling friction, as the lanes
+// of vector registers (LaneIsa: 8 with AVX-512, 4 with AVX2): the contact geometry,
+// the kinematics and contact_force<true, false> (kernels/contact_law.hpp) written out
+// lane-wise, with its two branches (the flipped
+// normal of rotate_between, the Coulomb saturation) as selects. The same formulas,
+// the same order of operations in every lane (no FMA: -ffp-contract=off), so a lane's
+// result is a function of its own row only.
+#if defined(__AVX512F__) && !defined(TANGLE_SPHERE_AVX2)
+#define TANGLE_SPHERE_LANES 1
+struct LaneIsa {  // eight lanes of an AVX-512 register
+  using V = __m512d;
+  using M = __mmask8;
+  static constexpr int L = 8;
+  static V ld(const double* p) { return _mm512_load_pd(p); }
+  static void st(double* p, V a) { _mm512_store_pd(p, a); }
+  static V bc(double s) { return _mm512_set1_pd(s); }
+  static V zero() { return _mm512_setzero_pd(); }
+  static V sqrt(V a) { return _mm512_sqrt_pd(a); }
+  static V max(V a, V b) { return _mm512_max_pd(a, b); }
+  static M le(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+  static M gt(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+  static M ne(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_NEQ_OQ); }
+  static V sel(M m, V a, V b) { return _mm512_mask_blend_pd(m, b, a); }  // m ? a : b
+};
+#elif defined(__AVX2__)
+#define TANGLE_SPHERE_LANES 1
+struct LaneIsa {  // four lanes of an AVX2 register
+  using V = __m256d;
+  using M = __m256d;
+  static constexpr int L = 4;
+  static V ld(const double* p) { return _mm256_load_pd(p); }
+  static void st(double* p, V a) { _mm256_store_pd(p, a); }
+  static V bc(double s) { return _mm256_set1_pd(s); }
+  static V zero() { return _mm256_setzero_pd(); }
+  static V sqrt(V a) { return _mm256_sqrt_pd(a); }
+  static V max(V a, V b) { return _mm256_max_pd(a, b); }
+  static M le(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+  static M gt(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+  static M ne(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_NEQ_OQ); }
+  static V sel(M m, V a, V b) { return _mm256_blendv_pd(b, a, m); }  // m ? a : b
+};
+#else
+#define TANGLE_SPHERE_LANES 0  // no vector ISA: the scalar loop
+#endif
+
+#if TANGLE_SPHERE_LANES
+struct SphereLanes {
+  using V = LaneIsa::V;
+  using M = LaneIsa::M;
+  static constexpr int L = LaneIsa::L;
+  enum : int {
+    DX, DY, DZ, DIST2, RA, RB, VX, VY, VZ, WAX, WAY, WAZ, WBX, WBY, WBZ,
+    HX, HY, HZ, PX, PY, PZ, FRESH, KN, ETAN, KT, ETAT, MU, NF
+  };
+  alignas(64) double in[NF][L];
+  std::uint32_t row[L];
+
+  void load(int j, std::uint32_t k, const Vec3& d, double dist2, double ra, double rb,
+            const Vec3& dv, const Vec3& wa, const Vec3& wb, const TangentialHistory& h,
+            bool was_active, const ContactCoeffs& c) {
+    row[j] = k;
+    in[DX][j] = d.x(); in[DY][j] = d.y(); in[DZ][j] = d.z();
+    in[DIST2][j] = dist2; in[RA][j] = ra; in[RB][j] = rb;
+    in[VX][j] = dv.x(); in[VY][j] = dv.y(); in[VZ][j] = dv.z();
+    in[WAX][j] = wa.x(); in[WAY][j] = wa.y(); in[WAZ][j] = wa.z();
+    in[WBX][j] = wb.x(); in[WBY][j] = wb.y(); in[WBZ][j] = wb.z();
+    // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
+    in[HX][j] = h.delta_t.x(); in[HY][j] = h.delta_t.y(); in[HZ][j] = h.delta_t.z();
+    in[PX][j] = h.n_prev.x(); in[PY][j] = h.n_prev.y(); in[PZ][j] = h.n_prev.z();
+    in[FRESH][j] = was_active ? 0.0 : 1.0;
+    in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
+    in[MU][j] = c.mu;
+  }
+  void copy_lane(int j, int from) {
+    for (int f = 0; f < NF; ++f) in[f][j] = in[f][from];
+    row[j] = row[from];
+  }
+
+  static V ld(const double* p) { return LaneIsa::ld(p); }
+  static V sel(M m, V a, V b) { return LaneIsa::sel(m, a, b); }
+  static V bc(double s) { return LaneIsa::bc(s); }
+
+  // Evaluates the L lanes; writes the history and output of the first `used` rows.
+  void eval(double dt, TangentialHistory* hist, SphereOutput* out, int used) const {
+    const V zero = LaneIsa::zero();
+    const V dx = ld(in[DX]), dy = ld(in[DY]), dz = ld(in[DZ]);
+    const V dist = LaneIsa::sqrt(ld(in[DIST2]));
+    const V nx = dx / dist, ny = dy / dist, nz = dz / dist;
+    const V ra = ld(in[RA]), rb = ld(in[RB]);
+    const V delta = (ra + rb) - dist;
+    // Lever arms -sa n and sb n (the midpoint contact point, as in the scalar loop).
+    const V hd = bc(0.5) * delta;
+    const V sa = ra - hd, sb = rb - hd;
+    const V cx = sa * ld(in[WAX]) + sb * ld(in[WBX]);
+    const V cy = sa * ld(in[WAY]) + sb * ld(in[WBY]);
+    const V cz = sa * ld(in[WAZ]) + sb * ld(in[WBZ]);
+    // v_rel = (v_a - v_b) - (sa w_a + sb w_b) x n
+    const V vx = ld(in[VX]) - (cy * nz - cz * ny);
+    const V vy = ld(in[VY]) - (cz * nx - cx * nz);
+    const V vz = ld(in[VZ]) - (cx * ny - cy * nx);
+    // Eq. (5)
+    const V vn = (vx * nx + vy * ny) + vz * nz;
+    const V fn = LaneIsa::max(ld(in[KN]) * delta - ld(in[ETAN]) * vn, zero);
+    const V tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
+    const V fmax = ld(in[MU]) * fn;
+    // Eq. (8): rotate delta_t from n_prev onto n (rotate_between), new contacts from n.
+    const M fresh = LaneIsa::ne(ld(in[FRESH]), zero);
+    const V px = sel(fresh, nx, ld(in[PX])), py = sel(fresh, ny, ld(in[PY])),
+            pz = sel(fresh, nz, ld(in[PZ]));
+    const V hx = sel(fresh, zero, ld(in[HX])), hy = sel(fresh, zero, ld(in[HY])),
+            hz = sel(fresh, zero, ld(in[HZ]));
+    const V kx = py * nz - pz * ny, ky = pz * nx - px * nz, kz = px * ny - py * nx;
+    const V c = (px * nx + py * ny) + pz * nz;
+    const V kdv = (kx * hx + ky * hy) + kz * hz;
+    const M flip = LaneIsa::le(c, bc(-1.0 + 1e-12));
+    // The lanes a select discards must not raise FP exceptions (the tests trap them):
+    // their divisors are replaced by 1.
+    const V one = bc(1.0);
+    const V qf = kdv / sel(flip, one, one + c);
+    V ddx = (c * hx + (ky * hz - kz * hy)) + kx * qf;
+    V ddy = (c * hy + (kz * hx - kx * hz)) + ky * qf;
+    V ddz = (c * hz + (kx * hy - ky * hx)) + kz * qf;
+    ddx = sel(flip, zero - hx, ddx);
+    ddy = sel(flip, zero - hy, ddy);
+    ddz = sel(flip, zero - hz, ddz);
+    // Strip the normal component, integrate v_t.
+    const V dn = (ddx * nx + ddy * ny) + ddz * nz;
+    const V vdt = bc(dt);
+    ddx = (ddx - dn * nx) + tx * vdt;
+    ddy = (ddy - dn * ny) + ty * vdt;
+    ddz = (ddz - dn * nz) + tz * vdt;
+    // Eq. (6)-(8): spring-dashpot, Coulomb-saturated along u_t,cumul.
+    const V kt = ld(in[KT]), etat = ld(in[ETAT]);
+    const V mkt = zero - kt;
+    V ftx = mkt * ddx - etat * tx, fty = mkt * ddy - etat * ty, ftz = mkt * ddz - etat * tz;
+    const V ft2 = (ftx * ftx + fty * fty) + ftz * ftz;
+    const M sat = LaneIsa::gt(ft2, fmax * fmax);
+    const V s = sel(sat, LaneIsa::sqrt(ft2), one);
+    const V kts = sel(sat, kt, one);
+    const V ux = ftx / s, uy = fty / s, uz = ftz / s;
+    const V mf = zero - fmax;
+    ddx = sel(sat, (mf * ux - etat * tx) / kts, ddx);
+    ddy = sel(sat, (mf * uy - etat * ty) / kts, ddy);
+    ddz = sel(sat, (mf * uz - etat * tz) / kts, ddz);
+    ftx = sel(sat, fmax * ux, ftx);
+    fty = sel(sat, fmax * uy, fty);
+    ftz = sel(sat, fmax * uz, ftz);
+    const V fx = fn * nx + ftx, fy = fn * ny + fty, fz = fn * nz + ftz;
+    const V gx = ny * fz - nz * fy, gy = nz * fx - nx * fz, gz = nx * fy - ny * fx;
+
+    alignas(64) double o[13][L];
+    LaneIsa::st(o[0], ddx); LaneIsa::st(o[1], ddy); LaneIsa::st(o[2], ddz);
+    LaneIsa::st(o[3], nx); LaneIsa::st(o[4], ny); LaneIsa::st(o[5], nz);
+    LaneIsa::st(o[6], fx); LaneIsa::st(o[7], fy); LaneIsa::st(o[8], fz);
+    LaneIsa::st(o[9], gx); LaneIsa::st(o[10], gy); LaneIsa::st(o[11], gz);
+    LaneIsa::st(o[12], hd);
+    for (int j = 0; j < used; ++j) {
+      TangentialHistory& h = hist[row[j]];
+      h.delta_t = Vec3(o[0][j], o[1][j], o[2][j]);
+      h.n_prev = Vec3(o[3][j], o[4][j], o[5][j]);
+      SphereOutput& so = out[row[j]];
+      so.f = Vec3(o[6][j], o[7][j], o[8][j]);
+      so.nxf = Vec3(o[9][j], o[10][j], o[11][j]);
+      so.half_delta = o[12][j];
+    }
+  }
+};
+
+#endif  // TANGLE_SPHERE_LANES
+
+}  // namespace
 
 template <bool Memory, bool Rolling>
 void System::sphere_forces(bool kick) {
@@ -54,47 +234,89 @@ void System::sphere_forces(bool kick) {
 
 #pragma omp parallel if (n >= kMinParallel)
   {
+#if TANGLE_SPHERE_LANES
+    if constexpr (Memory && !Rolling) {
+      constexpr int L = SphereLanes::L;
+      // The law on L touching rows at once (SphereLanes above): the distance test
+      // and the loads are scalar, per row; the rows that touch are queued, and each
+      // full queue of L is evaluated lane-wise (8 lanes of AVX-512 measured faster than
+      // 4 of AVX2 on the EPYC: the law is a long chain of sqrt and divisions). Every
+      // lane runs the same instructions (a partial queue is padded with copies of its
+      // first row), so a row's bits do not depend on its lane, its queue or the thread
+      // count.
+      SphereLanes q;
+      int cnt = 0;
 #pragma omp for schedule(static) nowait
-    for (std::size_t k = 0; k < np; ++k) {
-      const PairContact& pc = pairs[k];
-      const std::uint32_t a = pc.a, b = pc.b;
-      const double ra = rad[a], rb = rad[b];
-      const Vec3 d = x[a] - x[b];
-      const double rsum = ra + rb;
-      const double dist2 = d.squaredNorm();
-      if (dist2 >= rsum * rsum || dist2 == 0.0) {
-        active[k] = 0;
-        continue;
+      for (std::size_t k = 0; k < np; ++k) {
+        const PairContact& pc = pairs[k];
+        const std::uint32_t a = pc.a, b = pc.b;
+        const double ra = rad[a], rb = rad[b];
+        const Vec3 d = x[a] - x[b];
+        const double rsum = ra + rb;
+        const double dist2 = d.squaredNorm();
+        // Without a branch on the test (42 % of the rows do not touch: a coin toss for
+        // the predictor): every row is written into the next lane, and only a touching
+        // one advances the queue.
+        const bool touching = (dist2 < rsum * rsum) & (dist2 != 0.0);
+        const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+        q.load(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb, v[a] - v[b], w[a], w[b],
+               hist[k], active[k] != 0, pp[ci]);
+        active[k] = touching;
+        cnt += touching;
+        if (cnt == L) {
+          q.eval(dt, hist, cs.sphere_out.data(), L);
+          cnt = 0;
+        }
       }
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      const double delta = rsum - dist;
-      // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
-      // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
-      const double half_delta = 0.5 * delta;
-      const double sa = ra - half_delta, sb = rb - half_delta;
-      const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
-      const Vec3 w_rel = w[a] - w[b];
-      History& h = hist[k];
-      if (!active[k]) {
-        h = History{};
-        h.n_prev = nrm;
-        active[k] = 1;
+      if (cnt > 0) {
+        for (int j = cnt; j < L; ++j) q.copy_lane(j, 0);
+        q.eval(dt, hist, cs.sphere_out.data(), cnt);
       }
-      const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
-      const ContactForceOut fo =
-          contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
-      const Vec3 nxf = nrm.cross(fo.force);
-      if constexpr (Rolling) {
-        ContactOutput& out = cs.pair_out[k];
-        out.f = fo.force;
-        out.ta = fo.torque - sa * nxf;
-        out.tb = -sb * nxf - fo.torque;
-      } else {
-        SphereOutput& out = cs.sphere_out[k];
-        out.f = fo.force;
-        out.nxf = nxf;
-        out.half_delta = half_delta;
+    } else
+#endif
+    {
+#pragma omp for schedule(static) nowait
+      for (std::size_t k = 0; k < np; ++k) {
+        const PairContact& pc = pairs[k];
+        const std::uint32_t a = pc.a, b = pc.b;
+        const double ra = rad[a], rb = rad[b];
+        const Vec3 d = x[a] - x[b];
+        const double rsum = ra + rb;
+        const double dist2 = d.squaredNorm();
+        if (dist2 >= rsum * rsum || dist2 == 0.0) {
+          active[k] = 0;
+          continue;
+        }
+        const double dist = std::sqrt(dist2);
+        const Vec3 nrm = d / dist;
+        const double delta = rsum - dist;
+        // Contact point: midpoint of the surface points ca - ra n and cb + rb n, so the
+        // lever arms are -sa n and sb n (the sphere centres are the centres of mass).
+        const double half_delta = 0.5 * delta;
+        const double sa = ra - half_delta, sb = rb - half_delta;
+        const Vec3 v_rel = (v[a] - v[b]) - (sa * w[a] + sb * w[b]).cross(nrm);
+        const Vec3 w_rel = w[a] - w[b];
+        History& h = hist[k];
+        if (!active[k]) {
+          h = History{};
+          h.n_prev = nrm;
+          active[k] = 1;
+        }
+        const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+        const ContactForceOut fo =
+            contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
+        const Vec3 nxf = nrm.cross(fo.force);
+        if constexpr (Rolling) {
+          ContactOutput& out = cs.pair_out[k];
+          out.f = fo.force;
+          out.ta = fo.torque - sa * nxf;
+          out.tb = -sb * nxf - fo.torque;
+        } else {
+          SphereOutput& out = cs.sphere_out[k];
+          out.f = fo.force;
+          out.nxf = nxf;
+          out.half_delta = half_delta;
+        }
       }
     }
 
@@ -134,6 +356,32 @@ void System::sphere_forces(bool kick) {
     for (std::size_t i = 0; i < n; ++i) {
       Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
       const double ri = rad[i];
+#if TANGLE_SPHERE_LANES
+      if constexpr (!Rolling) {
+        // The lean gather below in 4-wide registers: (f, nxf.x) and (nxf, delta/2) of a
+        // row are each four contiguous doubles, the fourth lane unused. Every used lane
+        // does the scalar loop's operations in its order: the same bits.
+        __m256d f4 = _mm256_setzero_pd(), t4 = _mm256_setzero_pd();
+        const __m256d vri = _mm256_set1_pd(ri);
+        for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
+          const std::uint32_t code = cs.inc[r];
+          const std::uint32_t k = code >> 1;
+          const std::uint32_t touching = 0u - static_cast<std::uint32_t>(active[k] != 0);
+          const SphereOutput& o = sout[(k & touching) | (none & ~touching)];
+          const __m256d side = _mm256_set1_pd(1.0 - 2.0 * static_cast<double>(code & 1u));
+          const __m256d of = _mm256_loadu_pd(o.f.data());
+          const __m256d on = _mm256_loadu_pd(o.nxf.data());  // n x f, delta/2
+          const __m256d sc = _mm256_permute4x64_pd(on, 0xFF) - vri;
+          f4 = f4 + side * of;
+          t4 = t4 + sc * on;
+        }
+        alignas(32) double fb[4], tb[4];
+        _mm256_store_pd(fb, f4);
+        _mm256_store_pd(tb, t4);
+        fsum = Vec3(fb[0], fb[1], fb[2]);
+        tsum = Vec3(tb[0], tb[1], tb[2]);
+      } else
+#endif
       // Only touching contacts have an output this step.
       for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
         const std::uint32_t code = cs.inc[r];
