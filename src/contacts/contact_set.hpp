@@ -143,6 +143,32 @@ class ContactSet {
   std::size_t active_pair_count() const;
   std::size_t active_wall_count() const;
 
+  // The force and torque on particle (storage index) i from its touching pair contacts
+  // of the full layout (ContactOutput f, ta, tb), added to f and t in the transposed
+  // list's fixed order; and from its touching wall contacts. The gather of every force
+  // loop (decision 10: the same bits for any thread count).
+  void add_pair_outputs(std::size_t i, Vec3& f, Vec3& t) const {
+    for (std::uint32_t r = inc_start[i]; r < inc_start[i + 1]; ++r) {
+      const std::uint32_t code = inc[r];
+      if (!pair_active[code >> 1]) continue;
+      const ContactOutput& o = pair_out[code >> 1];
+      if (code & 1u) {
+        f -= o.f;
+        t += o.tb;
+      } else {
+        f += o.f;
+        t += o.ta;
+      }
+    }
+  }
+  void add_wall_outputs(std::size_t i, Vec3& f, Vec3& t) const {
+    for (std::uint32_t r = wall_start[i]; r < wall_start[i + 1]; ++r) {
+      if (!wall_active[r]) continue;
+      f += wall_out[r].f;
+      t += wall_out[r].ta;
+    }
+  }
+
   static constexpr std::uint16_t kWallFlag = 0x8000;
 
  private:

@@ -382,21 +382,12 @@ void System::sphere_forces(bool kick) {
         tsum = Vec3(tb[0], tb[1], tb[2]);
       } else
 #endif
-      // Only touching contacts have an output this step.
-      for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
-        const std::uint32_t code = cs.inc[r];
-        const std::uint32_t k = code >> 1;
-        if constexpr (Rolling) {
-          if (!active[k]) continue;
-          const ContactOutput& o = cs.pair_out[k];
-          if (code & 1u) {
-            fsum -= o.f;
-            tsum += o.tb;
-          } else {
-            fsum += o.f;
-            tsum += o.ta;
-          }
-        } else {
+      if constexpr (Rolling) {
+        cs.add_pair_outputs(i, fsum, tsum);  // full rows: only touching contacts have one
+      } else {
+        for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
+          const std::uint32_t code = cs.inc[r];
+          const std::uint32_t k = code >> 1;
           // Without a branch: touching or not, and side a or b, are both close to a
           // coin toss per incidence (42 % of the rows do not touch), and mispredicted
           // branches cost more than the arithmetic. A row not touching reads the zero
@@ -410,11 +401,7 @@ void System::sphere_forces(bool kick) {
           tsum += (o.half_delta - ri) * o.nxf;
         }
       }
-      for (std::uint32_t r = cs.wall_start[i]; r < cs.wall_start[i + 1]; ++r) {
-        if (!cs.wall_active[r]) continue;
-        fsum += cs.wall_out[r].f;
-        tsum += cs.wall_out[r].ta;
-      }
+      cs.add_wall_outputs(i, fsum, tsum);
       const KickCoeffs& c = kc[type[i]];
       const Vec3 f = fsum + c.weight;
       store.f[i] = f;

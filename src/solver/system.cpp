@@ -275,25 +275,8 @@ void System::compute_forces_impl(bool kick) {
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
-      // Only touching contacts have an output this step (the flag is one byte; the
-      // output 72).
-      for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
-        const std::uint32_t code = cs.inc[r];
-        if (!cs.pair_active[code >> 1]) continue;
-        const ContactOutput& o = cs.pair_out[code >> 1];
-        if (code & 1u) {
-          fsum -= o.f;
-          tsum += o.tb;
-        } else {
-          fsum += o.f;
-          tsum += o.ta;
-        }
-      }
-      for (std::uint32_t r = cs.wall_start[i]; r < cs.wall_start[i + 1]; ++r) {
-        if (!cs.wall_active[r]) continue;
-        fsum += cs.wall_out[r].f;
-        tsum += cs.wall_out[r].ta;
-      }
+      cs.add_pair_outputs(i, fsum, tsum);
+      cs.add_wall_outputs(i, fsum, tsum);
       const ParticleType& t = types[type[i]];
       store.f[i] = fsum + t.mass * params.gravity;
       store.t[i] = tsum;

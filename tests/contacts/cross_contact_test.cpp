@@ -4,17 +4,12 @@
 #include <omp.h>
 
 #include "solver/scenes.hpp"
+#include "support/floor.hpp"
 
 namespace tangle {
 namespace {
 
-void floor_only(System& sys) {
-  Wall f;
-  f.name = "floor";
-  f.point = Vec3::Zero();
-  f.normal = Vec3::UnitZ();
-  sys.walls.push_back(f);
-}
+using test::floor_only;
 
 TEST(Cross, DroppedFlatComesToRestFlat) {
   omp_set_num_threads(1);

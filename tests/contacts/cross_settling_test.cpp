@@ -17,17 +17,12 @@
 #include "solver/dam_break.hpp"
 #include "solver/scenes.hpp"
 #include "support/table1_case.hpp"
+#include "support/floor.hpp"
 
 namespace tangle {
 namespace {
 
-void floor_only(System& sys) {
-  Wall f;
-  f.name = "floor";
-  f.point = Vec3::Zero();
-  f.normal = Vec3::UnitZ();
-  sys.walls.push_back(f);
-}
+using test::floor_only;
 
 // n crosses (or single 27 x 2 x 3 mm bars) stacked flat with random headings and
 // 1 mm offsets, 0.1 mm apart, dropped on the floor: the bars fall off each other
