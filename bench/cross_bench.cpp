@@ -70,6 +70,7 @@ void step_and_count(benchmark::State& state, System sys, std::size_t n, int thre
   state.counters["piece_pairs_per_cross"] = static_cast<double>(sys.contacts.pairs.size()) / n;
   state.counters["sat_cached"] = sys.narrow_stats.sat_cached / ps;
   state.counters["sat_full"] = sys.narrow_stats.sat_full / ps;
+  state.counters["face"] = sys.narrow_stats.face / ps;
   state.counters["gjk_warm"] = sys.narrow_stats.gjk_warm / ps;
   state.counters["gjk_cold"] = sys.narrow_stats.gjk_cold / ps;
   state.counters["fallback"] = sys.narrow_stats.fallback / ps;

@@ -445,15 +445,16 @@ int main(int argc, char** argv) {
         const double gw = static_cast<double>(a.gjk_warm - ns0.gjk_warm);
         const double gc = static_cast<double>(a.gjk_cold - ns0.gjk_cold);
         const double gj = static_cast<double>(a.gjk - ns0.gjk);
+        const double fc = static_cast<double>(a.face - ns0.face);
         const double fb = static_cast<double>(a.fallback - ns0.fallback);
-        const double bs = std::max(0.0, listed - sc - sf - gj);  // culled by the bounding spheres
+        const double bs = std::max(0.0, listed - sc - sf - gj - fc);  // culled by the bounding spheres
         const double per = 1.0 / std::max(1.0, static_cast<double>(n) * (sys.step_count - steps0));
-        if (listed > 0 && gj + sc + sf > 0)
+        if (listed > 0 && gj + fc + sc + sf > 0)
           std::printf("# %s N=%zu narrow phase per particle-step: %.2f piece pairs in the list: "
-                      "%.1f %% bounding spheres, %.1f %% cached axis, %.1f %% full SAT, %.1f %% warm "
+                      "%.1f %% bounding spheres, %.1f %% cached axis, %.1f %% full SAT, %.1f %% face test, %.1f %% warm "
                       "GJK, %.2f %% cold GJK (or not cacheable), %.4f %% libccd fallback\n",
                       bench::shape_name(shape), n, listed * per, 100 * bs / listed, 100 * sc / listed,
-                      100 * sf / listed, 100 * gw / listed, 100 * gc / listed, 100 * fb / listed);
+                      100 * sf / listed, 100 * fc / listed, 100 * gw / listed, 100 * gc / listed, 100 * fb / listed);
       }
       // After the timed runs: what the memory is made of, and the store's order.
       const double peak = hwm ? static_cast<double>(peak_rss()) : 0.0;

@@ -243,6 +243,86 @@ inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3
   return face_patch_finish(s, o, eu, ev, e, reach, crust_ref, crust_inc, out, need_area, need_p);
 }
 
+
+// Line contacts: an edge lying on a face (or on a wall), e.g. a bar leaning on the
+// edge of another, or a bar balanced on its edge. Measured: a bar leaning on the top
+// edge of a bar standing on its narrow face kept rocking at 1e-5 m/s, its contact
+// point the centroid of the p+ sliver along the edge while its overlap was the deepest
+// point's (a force with a curl along the edge). Taking the deepest point as well
+// (the point rule, conservative) stopped it, but that point jumps from one end of the
+// edge to the other as the edge's slope changes sign. So an edge within 1e-3 rad of
+// the reference plane is a line bed of springs, U = (k_n / 2 l) int p+^2 ds over the
+// incident face's deepest edge clipped to the reference face (length l): overlap
+// int p+ ds / l, point the p-weighted centroid (at mid-height between the surfaces),
+// continuous and conservative. Beyond 2e-3 rad the point rule; a smoothstep of the
+// edge's slope (a slow variable, as the faces' tilt is) between.
+struct LineSums {
+  double len = 0, ip = 0, ipu = 0, ipv = 0, ipp = 0;
+};
+
+// Adds the segment a -> b (reference coordinates) clipped to the rectangle
+// [ulo, uhi] x [vlo, vhi] (bounded) and to p = reach - g >= 0: its clipped length
+// (before the p clip) to len, the integrals of p+, p+ u, p+ v and p+^2 along it.
+inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b, double ulo,
+                     double uhi, double vlo, double vhi, bool bounded, double reach, LineSums& s) {
+  double t0 = 0.0, t1 = 1.0;
+  const double du = b.u - a.u, dv = b.v - a.v, dg = b.g - a.g;
+  auto keep = [&](double pt, double q) {  // keep the t with pt t <= q
+    if (pt == 0.0) return q >= 0.0;
+    const double r = q / pt;
+    if (pt > 0.0) t1 = std::min(t1, r);
+    else t0 = std::max(t0, r);
+    return t0 < t1;
+  };
+  if (bounded && !(keep(du, uhi - a.u) && keep(-du, a.u - ulo) && keep(dv, vhi - a.v) &&
+                   keep(-dv, a.v - vlo)))
+    return;
+  const double full = std::hypot(du, dv);
+  s.len += (t1 - t0) * full;
+  if (!keep(dg, reach - a.g)) return;
+  const double l = (t1 - t0) * full;
+  const double p0 = reach - (a.g + t0 * dg), p1 = reach - (a.g + t1 * dg);
+  const double u0 = a.u + t0 * du, u1 = a.u + t1 * du, v0 = a.v + t0 * dv, v1 = a.v + t1 * dv;
+  s.ip += l * (p0 + p1) / 2.0;
+  s.ipu += l * (2.0 * p0 * u0 + p0 * u1 + p1 * u0 + 2.0 * p1 * u1) / 6.0;
+  s.ipv += l * (2.0 * p0 * v0 + p0 * v1 + p1 * v0 + 2.0 * p1 * v1) / 6.0;
+  s.ipp += l * (p0 * p0 + p0 * p1 + p1 * p1) / 3.0;
+}
+
+// The deepest edge of a quad (its two corners lowest, g smallest) in reference
+// coordinates, and its slope |dg| / in-plane length.
+inline double deepest_edge(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
+                           const std::array<Vec3, 4>& q, patch_detail::PVert& a,
+                           patch_detail::PVert& b) {
+  patch_detail::PVert v[4];
+  for (int i = 0; i < 4; ++i) {
+    const Vec3 d = q[i] - o;
+    v[i] = patch_detail::PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+  }
+  int k = 0;
+  double best = v[0].g + v[1].g;
+  for (int i = 1; i < 4; ++i)
+    if (v[i].g + v[(i + 1) % 4].g < best) {
+      best = v[i].g + v[(i + 1) % 4].g;
+      k = i;
+    }
+  a = v[k];
+  b = v[(k + 1) % 4];
+  const double len = std::hypot(b.u - a.u, b.v - a.v);
+  return len > 0.0 ? std::abs(b.g - a.g) / len : 1.0;
+}
+
+// The line bed's part of a contact: weight (0: the point rule alone), overlap, point.
+struct LinePart {
+  double w = 0.0;
+  double delta = 0.0;
+  Vec3 point = Vec3::Zero();
+};
+
+inline LinePart line_part(const LineSums& s, double len_norm, double slope, const Vec3& o,
+                          const Vec3& eu, const Vec3& ev, const Vec3& e, double reach,
+                          double crust_ref, double crust_inc);
+
 // The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as
 // four world corners in order around the face; `outward` its outward unit normal.
 inline std::array<Vec3, 4> incident_face(const Vec3& hi, const Pose& xi, const Vec3& e,
@@ -331,11 +411,32 @@ inline constexpr double kBedSinNone = 2e-3;
 inline double bed_weight(double s_faces) {
   return smoothstep01((kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull));
 }
-inline void apply_patch(const PatchGeometry& g, double w_point, double w_face, double s_faces,
-                        CrustContact& c) {
+
+inline LinePart line_part(const LineSums& s, double len_norm, double slope, const Vec3& o,
+                          const Vec3& eu, const Vec3& ev, const Vec3& e, double reach,
+                          double crust_ref, double crust_inc) {
+  LinePart l;
+  const double w = bed_weight(slope);
+  if (!(w > 0.0) || !(s.ip > 0.0) || !(len_norm > 0.0)) return l;
+  const double cu = s.ipu / s.ip, cv = s.ipv / s.ip, gc = reach - s.ipp / s.ip;
+  l.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
+  l.delta = s.ip / len_norm;
+  if (std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) l.w = w;
+  return l;
+}
+
+// Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
+// overlap: the bed's mean with the weight wd = w_face bed_weight(s_faces), the line
+// bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point: the
+// line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
+// from corner to corner carries the tangential spring's force with it and pumps
+// energy, measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
+inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
+                        double w_face, double s_faces, CrustContact& c) {
   const double wd = w_face * bed_weight(s_faces);
-  c.point = w_point * g.point + (1.0 - w_point) * c.point;
-  c.delta = wd * g.mean_p + (1.0 - wd) * c.delta;
+  const double wl = (w_point - wd) * line.w;
+  c.point = (w_point - wl) * g.point + wl * line.point + (1.0 - w_point) * c.point;
+  c.delta = wd * g.mean_p + wl * line.delta + (1.0 - wd - wl) * c.delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
   // weights only (area moments there would damp a bar falling over about its edge).
   PatchMoments m = g.moments, mp = g.moments_p;
@@ -464,7 +565,30 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     if (whole_touches) apply_empty_patch(wd, c);
     return;
   }
-  apply_patch(g, w_face, w_face, s_faces, c);
+  // The line bed of the incident face's deepest edge, where the bed does not take all.
+  LinePart line;
+  if (w_face - wd > 0.0) {
+    LineSums ls, lw;
+    patch_detail::PVert ea, eb;
+    for (int i = 0; i < n_pieces; ++i) {
+      deepest_edge(o, eu, ev, e, inc[i], ea, eb);
+      for (int r = 0; r < n_ref; ++r)
+        line_add(ea, eb, rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, reach, ls);
+    }
+    double slope;
+    if (ref_split || inc_split) {
+      Vec3 n_whole;
+      const std::array<Vec3, 4> whole =
+          ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
+      slope = deepest_edge(o, eu, ev, e, whole, ea, eb);
+      line_add(ea, eb, -h[u], h[u], -h[v], h[v], true, reach, lw);
+    } else {
+      slope = deepest_edge(o, eu, ev, e, inc[0], ea, eb);
+      lw = ls;
+    }
+    line = line_part(ls, lw.len, slope, o, eu, ev, e, reach, ref_b ? rb : ra, ref_b ? ra : rb);
+  }
+  apply_patch(g, line, w_face, w_face, s_faces, c);
 }
 
 // A box core (half extents h, pose x, crust r) in contact c with a plane (point q, unit
@@ -505,8 +629,28 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
     if (whole_touches) apply_empty_patch(wd, c);
     return;
   }
-  // Against a plane the patch point holds at any tilt (the plane bounds nothing).
-  apply_patch(g, 1.0, w_face, s_faces, c);
+  // Against a plane the patch holds at any tilt (the plane bounds nothing): what the
+  // bed does not take goes to the line bed or the deepest point.
+  LinePart line;
+  if (wd < 1.0) {
+    LineSums ls, lw;
+    patch_detail::PVert ea, eb;
+    for (int i = 0; i < n_pieces; ++i) {
+      deepest_edge(o, eu, ev, nrm, inc[i], ea, eb);
+      line_add(ea, eb, 0.0, 0.0, 0.0, 0.0, false, r, ls);
+    }
+    double slope;
+    if (inc_split) {
+      Vec3 n_whole;
+      slope = deepest_edge(o, eu, ev, nrm, incident_face(h, x, nrm, n_whole), ea, eb);
+      line_add(ea, eb, 0.0, 0.0, 0.0, 0.0, false, r, lw);
+    } else {
+      slope = deepest_edge(o, eu, ev, nrm, inc[0], ea, eb);
+      lw = ls;
+    }
+    line = line_part(ls, lw.len, slope, o, eu, ev, nrm, r, 0.0, r);
+  }
+  apply_patch(g, line, 1.0, w_face, s_faces, c);
 }
 
 }  // namespace tangle

@@ -4,7 +4,9 @@
 //   sphere-sphere, sphere-plane  closed forms;
 //   box-box                      cached separating axis (one axis, ~5-9 ns), then the
 //                                15-axis test on the sharp boxes (an exact reject:
-//                                the rounded box lies inside the sharp one);
+//                                the rounded box lies inside the sharp one), then
+//                                the closed-form face test on the cores
+//                                (kernels/box_distance.hpp: exact when it answers);
 //   any pair                     GJK distance between the cores; intersecting cores
 //                                fall back to libccd's EPA (counted).
 // Reads poses and pieces; writes the per-contact axis cache and the fallback count.
@@ -13,6 +15,7 @@
 #include <limits>
 
 #include "contacts/contact_patch.hpp"
+#include "kernels/box_distance.hpp"
 #include "kernels/box_sat.hpp"
 #include "kernels/ccd_fallback.hpp"
 #include "kernels/gjk.hpp"
@@ -24,6 +27,7 @@ namespace tangle {
 struct NarrowStats {
   std::uint64_t sat_cached = 0;  // rejected by the cached axis
   std::uint64_t sat_full = 0;    // rejected by the full separating-axis test
+  std::uint64_t face = 0;        // box pairs resolved by the closed-form face test
   std::uint64_t gjk = 0;         // resolved by GJK (contact or not)
   std::uint64_t gjk_warm = 0;    // of which warm-started from last step's simplex
   std::uint64_t gjk_cold = 0;
@@ -31,6 +35,7 @@ struct NarrowStats {
   NarrowStats& operator+=(const NarrowStats& o) {
     sat_cached += o.sat_cached;
     sat_full += o.sat_full;
+    face += o.face;
     gjk += o.gjk;
     gjk_warm += o.gjk_warm;
     gjk_cold += o.gjk_cold;
@@ -42,10 +47,13 @@ struct NarrowStats {
 // Last step's GJK simplex of a pair of box (or sphere) cores, in 4 bytes instead of
 // GjkSimplex's 200: every support point of a box core is one of its corners, so a
 // point is the 3 sign bits of a corner (a sphere core is its centre). Bits 0-2 hold
-// the count, then 6 bits per point (A's corner, B's corner). 0 = cold start.
+// the count, then 6 bits per point (A's corner, B's corner); count 0 = cold start. Bit
+// 31 (kSimplexFaceFlag) says the closed-form face test resolved the pair last step,
+// which keeps the pair off the 15-axis test as a GJK simplex does. 0 = nothing cached.
 inline bool simplex_encodable(const Piece& p) {
   return p.kind == PieceKind::Box || p.kind == PieceKind::Sphere;
 }
+inline constexpr std::uint32_t kSimplexFaceFlag = 1u << 31;
 inline std::uint32_t corner_bits(const Vec3& local) {
   return (local.x() > 0.0 ? 1u : 0u) | (local.y() > 0.0 ? 2u : 0u) | (local.z() > 0.0 ? 4u : 0u);
 }
@@ -121,18 +129,26 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     }
     axis = -1;
   }
-  ++st.gjk;
-  // Warm start from last step's simplex (84 ns against 345 cold, measured); a
-  // normal-only warm start measured slower than cold (6.1 against 5.1 iterations).
-  const bool cacheable = simplex_encodable(pa) && simplex_encodable(pb);
-  const GjkResult g = cacheable && simplex != 0
-                          ? gjk_distance(pa.shape, xa, pb.shape, xb, decode_simplex(simplex, pa, pb))
-                          : gjk_distance(pa.shape, xa, pb.shape, xb);
-  if (cacheable) {
-    ++(simplex != 0 ? st.gjk_warm : st.gjk_cold);
-    simplex = g.intersecting ? 0u : encode_simplex(g.simplex);
+  GjkResult g;
+  const bool box_pair = pa.kind == PieceKind::Box && pb.kind == PieceKind::Box;
+  if (box_pair && box_face_distance(pa.shape.core_half_extents, xa, pb.shape.core_half_extents, xb, g)) {
+    // Exact (box_distance.hpp); last step's simplex stays for when GJK is needed again.
+    ++st.face;
+    simplex |= kSimplexFaceFlag;
   } else {
-    ++st.gjk_cold;
+    ++st.gjk;
+    // Warm start from last step's simplex (84 ns against 345 cold, measured); a
+    // normal-only warm start measured slower than cold (6.1 against 5.1 iterations).
+    const bool cacheable = simplex_encodable(pa) && simplex_encodable(pb);
+    const bool warm = cacheable && (simplex & 7u) != 0;
+    g = warm ? gjk_distance(pa.shape, xa, pb.shape, xb, decode_simplex(simplex, pa, pb))
+             : gjk_distance(pa.shape, xa, pb.shape, xb);
+    if (cacheable) {
+      ++(warm ? st.gjk_warm : st.gjk_cold);
+      simplex = g.intersecting ? 0u : encode_simplex(g.simplex);
+    } else {
+      ++st.gjk_cold;
+    }
   }
   CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
   if (c.status == ContactStatus::CoresIntersect) {
@@ -144,11 +160,10 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
   // their sharp boxes are certain to be apart: those lie within sqrt(3) crusts of the
   // cores, so a core distance beyond sqrt(3) (r_a + r_b) guarantees a separating axis
   // (nearer, the 15-axis test would fail and a cold GJK follow).
-  if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box && !g.intersecting &&
-      g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
+  if (box_pair && !g.intersecting && g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
     simplex = 0;
   // Flat contacts of two boxes: the overlap patch, not GJK's witness (contact_patch.hpp).
-  if (c.status == ContactStatus::Contact && pa.kind == PieceKind::Box && pb.kind == PieceKind::Box)
+  if (c.status == ContactStatus::Contact && box_pair)
     box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
                   pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
                   pb.has_face_split ? pb.face_split.data() : nullptr);

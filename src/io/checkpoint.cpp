@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 
 // A new field of these structs must be added to the checkpoint (write and load below).
 static_assert(sizeof(KeyedHistory) == 96, "KeyedHistory changed: update io/checkpoint.cpp");
-static_assert(sizeof(NarrowStats) == 6 * 8, "NarrowStats changed: update io/checkpoint.cpp");
+static_assert(sizeof(NarrowStats) == 7 * 8, "NarrowStats changed: update io/checkpoint.cpp");
 static_assert(sizeof(SimParams) == 8 + 24 + 8 + 8 + 8, "SimParams changed: update io/checkpoint.cpp");
 
 namespace {
@@ -186,6 +186,7 @@ template <class S, class F>
 void visit_stats(S& s, F&& f) {
   f("sat_cached", s.sat_cached);
   f("sat_full", s.sat_full);
+  f("face", s.face);  // absent before the face test: read as 0
   f("gjk", s.gjk);
   f("gjk_warm", s.gjk_warm);
   f("gjk_cold", s.gjk_cold);
@@ -329,7 +330,10 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     L.time = s.attr_double("time");
     L.step_count = s.attr_u64("step_count");
     L.rebuild_count = s.attr_u64("rebuild_count");
-    visit_stats(L.stats, [&](const char* name, std::uint64_t& v) { v = s.group("narrow_stats").attr_u64(name); });
+    visit_stats(L.stats, [&](const char* name, std::uint64_t& v) {
+      const h5::Group ns = s.group("narrow_stats");
+      v = std::string_view(name) == "face" && !ns.has_attr(name) ? 0 : ns.attr_u64(name);
+    });
     const h5::Group pr = f.group("params");
     L.params.dt = pr.attr_double("dt");
     L.params.gravity = attr_vec3(pr, "gravity");

@@ -144,12 +144,12 @@ std::string RunSummary::to_json() const {
       "  \"particle_steps_per_second\": {:.4g},\n  \"threads\": {},\n  \"final_mean_speed\": {:.4g},\n"
       "  \"final_contacts\": {},\n  \"reached_rest\": {},\n  \"finished\": {},\n"
       "  \"stop_reason\": \"{}\",\n  \"checkpoint\": \"{}\",\n"
-      "  \"narrow_phase\": {{\"sat_cached\": {}, \"sat_full\": {}, \"gjk_warm\": {}, "
+      "  \"narrow_phase\": {{\"sat_cached\": {}, \"sat_full\": {}, \"face\": {}, \"gjk_warm\": {}, "
       "\"gjk_cold\": {}, \"fallbacks\": {}}}\n}}\n",
       case_name, n, h0, l0, w0, h_inf, l_inf, regime, settle_time, run_time, steps, rebuilds,
       wall_seconds, particle_steps_per_second, omp_get_max_threads(), final_mean_speed,
       final_contacts, reached_rest ? "true" : "false", finished ? "true" : "false", stop_reason,
-      checkpoint, narrow.sat_cached, narrow.sat_full, narrow.gjk_warm, narrow.gjk_cold,
+      checkpoint, narrow.sat_cached, narrow.sat_full, narrow.face, narrow.gjk_warm, narrow.gjk_cold,
       narrow.fallback);
 }
 
@@ -164,10 +164,10 @@ std::string RunSummary::to_text() const {
   s += fmt::format(
       "  time      settle {:.3f} s, run {:.3f} s simulated ({}); {} steps, {} list rebuilds\n"
       "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n"
-      "  narrow    {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks\n",
+      "  narrow    {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks\n",
       settle_time, run_time, stop_reason, steps, rebuilds, wall_seconds, particle_steps_per_second,
       1e9 / std::max(1.0, particle_steps_per_second), omp_get_max_threads(),
-      narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm, narrow.sat_full + narrow.sat_cached,
+      narrow.face, narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm, narrow.sat_full + narrow.sat_cached,
       narrow.sat_cached, narrow.fallback);
   if (!finished)
     s += fmt::format("  stopped   at step {}; continue with: tangle resume {}\n", steps, checkpoint);

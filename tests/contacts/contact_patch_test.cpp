@@ -97,6 +97,93 @@ TEST(ContactPatch, TiltedCornerKeepsThePointContact) {
   EXPECT_LT((c.point - deepest).head<2>().norm(), 10.0 * delta / tilt);
 }
 
+// The arm balanced on a long bottom edge (its faces 0.5 rad from the floor, so no face
+// bed), the edge sloped by `slope` along its length, the overlap `p_mid` at the edge's
+// middle; rotated by `extra` about the horizontal axis across the edge.
+struct EdgeOnFloor {
+  Pose x;
+  Vec3 mid;  // the edge's middle, world (at extra = 0)
+  CrustContact c;
+};
+EdgeOnFloor arm_on_edge(double p_mid, double slope, double extra = 0.0) {
+  auto rot = [](double about_y) {
+    return Mat3((Eigen::AngleAxisd(about_y, Vec3::UnitY()) * Eigen::AngleAxisd(0.5, Vec3::UnitX()))
+                    .toRotationMatrix());
+  };
+  // The lowest long edge is y = -hy, z = -hz of the core.
+  const Vec3 h = kArm.shape.core_half_extents;
+  const Vec3 mid0 = rot(slope) * Vec3(0.0, -h.y(), -h.z());
+  EdgeOnFloor e;
+  e.x = Pose{Vec3(0.01, 0.02, kArm.shape.crust - p_mid - mid0.z()), rot(slope + extra)};
+  e.mid = e.x.position + mid0;
+  NarrowStats st;
+  const ConvexPiece plate = make_box(Vec3(0, 1, 1), 0.0);
+  e.c = wall_contact(kArm, e.x, floor_wall(), plate, Pose{}, st);
+  return e;
+}
+
+TEST(ContactPatch, EdgeOnFloorIsALineBedThroughLevel) {
+  // Within 1e-3 rad of level an edge on a face is a bed of springs along it: the
+  // overlap is the mean along the edge, the point the p-weighted centroid, which moves
+  // continuously through level (the deepest point jumps 27 mm there).
+  const double p = 1e-6, len = 2.0 * kArm.shape.core_half_extents.x();
+  const EdgeOnFloor level = arm_on_edge(p, 0.0);
+  ASSERT_EQ(level.c.status, ContactStatus::Contact);
+  EXPECT_NEAR(level.c.delta, p, 1e-15);
+  EXPECT_NEAR(level.c.point.x(), level.mid.x(), 1e-12);
+  for (double slope : {-5e-5, 5e-5}) {
+    // Fully in contact (slope L / 2 < p): mean = p_mid, centroid at slope L^2 / (12 p).
+    const EdgeOnFloor e = arm_on_edge(p, slope);
+    ASSERT_EQ(e.c.status, ContactStatus::Contact);
+    EXPECT_NEAR(e.c.delta, p, 1e-12);
+    const double sc = std::sin(slope) * len * len / (12.0 * p);  // along the edge
+    EXPECT_NEAR(e.c.point.x(), e.mid.x() + sc * std::cos(slope), 1e-12);
+  }
+  double max_jump = 0.0;
+  CrustContact prev = arm_on_edge(p, -4e-4).c;
+  for (int i = 1; i <= 800; ++i) {
+    const CrustContact c = arm_on_edge(p, -4e-4 + i * 1e-6).c;
+    max_jump = std::max(max_jump, (c.point - prev.point).norm());
+    prev = c;
+  }
+  // Partly in contact the centroid moves ~ (L / slope)' : bounded by 1 mm per 1e-6 rad.
+  EXPECT_LT(max_jump, 1e-3);
+}
+
+// The line bed's energy per k_n, U = (1 / 2 l) int p+^2 ds along the lowest core edge
+// (l its length), computed here from the edge's two ends (p is affine along it).
+double line_energy(const EdgeOnFloor& e) {
+  const Vec3 h = kArm.shape.core_half_extents;
+  const double p0 = kArm.shape.crust - (e.x.position + e.x.rotation * Vec3(-h.x(), -h.y(), -h.z())).z();
+  const double p1 = kArm.shape.crust - (e.x.position + e.x.rotation * Vec3(h.x(), -h.y(), -h.z())).z();
+  double lo = p0, hi = p1, frac = 1.0;  // the part with p > 0, as a fraction of the edge
+  if (lo > hi) std::swap(lo, hi);
+  if (hi <= 0.0) return 0.0;
+  if (lo < 0.0) {
+    frac = hi / (hi - lo);
+    lo = 0.0;
+  }
+  return frac * (lo * lo + lo * hi + hi * hi) / 6.0;  // (1 / 2l) * l frac (...) / 3
+}
+
+TEST(ContactPatch, LineBedForceDerivesFromItsEnergy) {
+  // The line bed is conservative: its force k_n delta n at C is the gradient of
+  // k_n U, U = (1 / 2 l) int p+^2 ds, so for a rotation theta about an axis a through
+  // the centre x, dU / d theta = -delta ((C - x) x n) . a. Measured before the line
+  // bed: the sliver centroid with the deepest overlap missed this by the lever of the
+  // half edge (a bar leaning on an edge kept rocking at 1e-5 m/s). Full and partial
+  // contact along the edge; tolerance 1e-6 relative (central difference, h = 1e-8 rad).
+  const Vec3 a = Vec3::UnitY();
+  for (double slope : {0.0, 2e-5, -6e-5, 3e-4, -8e-4}) {
+    const double p = 1e-6, h = 1e-8;
+    const EdgeOnFloor e = arm_on_edge(p, slope);
+    ASSERT_EQ(e.c.status, ContactStatus::Contact);
+    const double du = (line_energy(arm_on_edge(p, slope, h)) - line_energy(arm_on_edge(p, slope, -h))) / (2.0 * h);
+    const double work = -e.c.delta * ((e.c.point - e.x.position).cross(e.c.normal)).dot(a);
+    EXPECT_NEAR(du, work, 1e-6 * std::abs(work) + 1e-18) << "slope " << slope;
+  }
+}
+
 // Total energy of the bodies: kinetic (both parts) and gravitational.
 double energy(const System& s) {
   double e = 0.0;

@@ -36,6 +36,7 @@
 #include <random>
 #include <vector>
 
+#include "kernels/box_distance.hpp"
 #include "kernels/box_sat.hpp"
 #include "kernels/ccd_fallback.hpp"
 #include "kernels/convex_shapes.hpp"
@@ -1244,6 +1245,106 @@ TEST(BoxSat, ParallelEdgesDoNotBreakTheTest) {
     EXPECT_EQ(box_separated_on_axis(half, pa, half, pb, 6 + 3 * 2 + 0, 0.0),
               gap > 0.0);  // z x x = y
   }
+}
+
+// The closed-form face / edge test (box_distance.hpp) where it answers: the exact
+// distance, normal and closest points of the oracle, on random spacer pairs (as in
+// BoxBoxAgainstOracleAndLibccd, one in twenty with parallel faces) and on the pairs of
+// a settled packing of crosses: two arms lying nearly flat on each other, crossed at
+// any heading, tilted by 1e-6 to 0.1 rad, at core distances about the crust reach.
+// It must answer most of the latter (their closest features are an edge on an edge,
+// or a corner on a face) and never the intersecting ones.
+// Tolerances: distance and points 1e-9 m (kDistTol, kPointTol), the normal 1e-6 rad,
+// as for GJK; the closest points are checked to lie on their cores (1e-10 m) and to
+// differ by d n, which holds whether or not they are unique.
+TEST(BoxFaceDistance, ExactWhereItAnswers) {
+  Rng rng(424242);
+  const ConvexPiece box = make_box(kSpacerHalf, kSpacerCrust);
+  const Vec3 h = box.core_half_extents;
+  const double reach = 2.0 * kSpacerCrust;
+  const double s_max = 2.0 * bounding_radius(box) + 5e-3;
+  int answered[2] = {0, 0}, separated[2] = {0, 0}, intersecting = 0, edge_edge = 0;
+  double worst_d = 0.0, worst_n = 0.0, worst_gjk = 0.0;
+  for (int family = 0; family < 2; ++family) {
+    for (int k = 0; k < 3000; ++k) {
+      Pose pa{random_position(rng), random_rotation(rng)};
+      Pose pb{pa.position, random_rotation(rng)};
+      Vec3 u = random_unit(rng);
+      if (family == 0) {
+        if (rng() % 20 == 0) pb.rotation = pa.rotation * random_axis_permutation(rng);
+      } else {
+        // Both arms with their 2 mm axis (y) vertical, B above A, crossed at a heading,
+        // each tilted by a small angle about a random horizontal axis.
+        auto tilt = [&](Rng& g) {
+          const double a = std::pow(10.0, uniform(g, -6.0, -1.0));
+          const double phi = uniform(g, 0.0, 2.0 * M_PI);
+          return Mat3(Eigen::AngleAxisd(a, Vec3(std::cos(phi), 0.0, std::sin(phi))));
+        };
+        const Mat3 base = pa.rotation;
+        pa.rotation = base * tilt(rng);
+        pb.rotation = base * Mat3(Eigen::AngleAxisd(uniform(rng, 0.0, 2.0 * M_PI), Vec3::UnitY())) *
+                      tilt(rng);
+        const Vec3 off(uniform(rng, -12e-3, 12e-3), 0.0, uniform(rng, -12e-3, 12e-3));
+        pa.position -= base * off;
+        u = base.col(1);
+      }
+      auto core_distance = [&](double s) {
+        const Oracle o = box_box_oracle({pa, h}, {Pose{pa.position + s * u, pb.rotation}, h});
+        return o.intersecting ? 0.0 : o.distance;
+      };
+      // One pair in ten touching, then pushed in: cores intersecting.
+      const double target = k % 10 == 0 ? 1e-9 : target_distance(rng, reach);
+      pb.position = pa.position + bisect(core_distance, target, s_max) * u;
+      if (k % 10 == 0) pb.position -= uniform(rng, 1e-6, 2e-4) * u;
+      const Box core_a{pa, h}, core_b{pb, h};
+      const Oracle o = box_box_oracle(core_a, core_b);
+      GjkResult f;
+      const bool ok = box_face_distance(h, pa, h, pb, f);
+      if (o.intersecting) {
+        ++intersecting;
+        EXPECT_FALSE(ok) << "family " << family << " pair " << k;
+        continue;
+      }
+      ++separated[family];
+      if (!ok) continue;
+      ++answered[family];
+      const double ed = std::abs(f.distance - o.distance);
+      const double en = angle_between(f.normal, o.normal);
+      worst_d = std::max(worst_d, ed);
+      worst_n = std::max(worst_n, en);
+      EXPECT_LE(ed, kDistTol) << "family " << family << " pair " << k;
+      if (o.distance > kMinNormalDist) {
+        EXPECT_LE(en, kNormalTol) << "family " << family << " pair " << k;
+      }
+      EXPECT_LE((closest_in_box(core_a, f.point_a) - f.point_a).norm(), kOnCoreTol);
+      EXPECT_LE((closest_in_box(core_b, f.point_b) - f.point_b).norm(), kOnCoreTol);
+      EXPECT_LE((f.point_a - f.point_b - f.distance * f.normal).norm(), kPointTol);
+      const std::vector<Vec3> va = box_vertices(core_a), vb = box_vertices(core_b);
+      if (unique_closest_points(va, vb, o.normal)) {
+        EXPECT_LE((f.point_a - o.point_a).norm(), kPointTol);
+        EXPECT_LE((f.point_b - o.point_b).norm(), kPointTol);
+      }
+      // An edge pair's normal is along no face axis of either box.
+      if (std::max((pa.rotation.transpose() * f.normal).cwiseAbs().maxCoeff(),
+                   (pb.rotation.transpose() * f.normal).cwiseAbs().maxCoeff()) < 1.0 - 1e-12)
+        ++edge_edge;
+      const GjkResult g = gjk_distance(box, pa, box, pb);
+      ASSERT_FALSE(g.intersecting);
+      worst_gjk = std::max(worst_gjk, std::abs(g.distance - f.distance));
+      EXPECT_LE(std::abs(g.distance - f.distance), kDistTol);
+      if (o.distance > kMinNormalDist) {
+        EXPECT_LE(angle_between(g.normal, f.normal), kNormalTol);
+      }
+    }
+  }
+  std::printf("  random pairs: %d of %d separated answered; crossed arms: %d of %d; "
+              "%d edge-edge; %d intersecting (none answered); worst |d - oracle| %.2e m, normal %.2e rad, |d - GJK| %.2e m\n",
+              answered[0], separated[0], answered[1], separated[1], edge_edge, intersecting, worst_d, worst_n,
+              worst_gjk);
+  EXPECT_GT(answered[0], separated[0] / 4);
+  EXPECT_GT(answered[1], 8 * separated[1] / 10);
+  EXPECT_GT(edge_edge, answered[1] / 10);
+  EXPECT_GT(intersecting, 300);
 }
 
 }  // namespace
