@@ -36,74 +36,37 @@
 
 namespace tangle {
 
-inline bool box_face_distance(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& xb,
-                              GjkResult& out) {
-  const Mat3 r = xa.rotation.transpose() * xb.rotation;  // B's axes in A's frame (columns)
-  const Mat3 ar = r.cwiseAbs();
-  const Vec3 t = xa.rotation.transpose() * (xb.position - xa.position);  // B's centre, A frame
-  // Gaps on A's face axes (rows of |R| against hb) and on B's (columns against ha).
-  const Vec3 tb = r.transpose() * t;  // B's centre along B's axes, from A's centre
-  const Vec3 gap_a = t.cwiseAbs() - ha - ar * hb;
-  const Vec3 gap_b = tb.cwiseAbs() - ar.transpose() * ha - hb;
-  int ka, kb;
-  const double ga = gap_a.maxCoeff(&ka), gb = gap_b.maxCoeff(&kb);
-  double best = std::max(ga, gb);
-  // Edge axes e_i x R_j (A's frame): gap = (|t . L| - ra - rb) / |L|, as in box_sat.hpp,
-  // skipped for (nearly) parallel edges.
-  int ke = -1;
-  for (int i = 0; i < 3; ++i) {
-    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
-    for (int j = 0; j < 3; ++j) {
-      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
-      const double len2 = r(i1, j) * r(i1, j) + r(i2, j) * r(i2, j);
-      if (len2 < kBoxSatParallelSin * kBoxSatParallelSin) continue;
-      const double ra = ha[i1] * ar(i2, j) + ha[i2] * ar(i1, j);
-      const double rb = hb[j1] * ar(i, j2) + hb[j2] * ar(i, j1);
-      const double num = std::abs(t[i2] * r(i1, j) - t[i1] * r(i2, j)) - ra - rb;
-      if (num > best * std::sqrt(len2)) {
-        best = num / std::sqrt(len2);
-        ke = 3 * i + j;
-      }
-    }
-  }
-  if (!(best > 0.0)) return false;
-  if (ke >= 0) {
-    // A's edge along e_i and B's along R_j, the extreme ones along L (from A to B): the
-    // closest points of their lines, if inside both edges, are the closest points.
-    const int i = ke / 3, j = ke % 3;
-    Vec3 l = Vec3::Unit(i).cross(r.col(j)).normalized();
-    if (t.dot(l) < 0.0) l = -l;
-    const Vec3 lb = r.transpose() * l;
-    Vec3 a0, b0;
-    for (int m = 0; m < 3; ++m) {
-      a0[m] = m == i ? 0.0 : (l[m] > 0.0 ? ha[m] : -ha[m]);
-      b0[m] = m == j ? 0.0 : (lb[m] > 0.0 ? -hb[m] : hb[m]);
-    }
-    const Vec3 q0 = t + r * b0;
-    const Vec3 dir = r.col(j);
-    const Vec3 w0 = a0 - q0;
-    const double bdot = dir[i], den = 1.0 - bdot * bdot;
-    if (!(den > 0.0)) return false;
-    const double dw = w0[i], ew = dir.dot(w0);
-    const double s = (bdot * ew - dw) / den, u = (ew - bdot * dw) / den;
-    if (!(std::abs(s) <= ha[i] && std::abs(u) <= hb[j])) return false;
-    Vec3 p = a0;
-    p[i] = s;
-    const Vec3 q = q0 + u * dir;
-    const double d = (q - p).dot(l);
-    if (!(d > 0.0)) return false;
-    out.distance = d;
-    out.normal = -(xa.rotation * l);
-    out.point_a = xa.position + xa.rotation * p;
-    out.point_b = xa.position + xa.rotation * q;
-  } else if (ga >= gb) {
+namespace box_distance_detail {
+
+// The pair in A's frame: B's axes (columns of r), |r|, B's centre t, and t along B's axes.
+struct Frame {
+  Mat3 r, ar;
+  Vec3 t, tb;
+};
+
+inline Frame make_frame(const Pose& xa, const Pose& xb) {
+  Frame f;
+  f.r = xa.rotation.transpose() * xb.rotation;
+  f.ar = f.r.cwiseAbs();
+  f.t = xa.rotation.transpose() * (xb.position - xa.position);
+  f.tb = f.r.transpose() * f.t;
+  return f;
+}
+
+// The witness of axis k (box_sat.hpp's numbering: 0-2 A's faces, 3-5 B's, 6 + 3 i + j
+// the edge pair A_i x B_j): true, with the exact distance, normal and closest points,
+// when the witness points lie in their face or edges and the gap is positive.
+inline bool witness(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& xb,
+                    const Frame& f, int k, GjkResult& out) {
+  const Mat3& r = f.r;
+  const Vec3& t = f.t;
+  if (k < 3) {
     // A's face k towards B (outward s e_k); B's deepest vertex along -s e_k.
-    const int k = ka;
     const double s = t[k] > 0.0 ? 1.0 : -1.0;
     Vec3 v;
     for (int j = 0; j < 3; ++j) v[j] = s * r(k, j) > 0.0 ? -hb[j] : hb[j];
     const Vec3 q = t + r * v;  // the vertex, A's frame
-    const int u = (k + 1) % 3, w = (k + 2) % 3;
+    const int u = k == 2 ? 0 : k + 1, w = k == 0 ? 2 : k - 1;
     if (!(std::abs(q[u]) <= ha[u] && std::abs(q[w]) <= ha[w])) return false;
     const double d = s * q[k] - ha[k];
     if (!(d > 0.0)) return false;
@@ -113,15 +76,15 @@ inline bool box_face_distance(const Vec3& ha, const Pose& xa, const Vec3& hb, co
     out.normal = -s * xa.rotation.col(k);
     out.point_a = xa.position + xa.rotation * p;
     out.point_b = xa.position + xa.rotation * q;
-  } else {
-    // B's face j towards A (outward sigma e_j in B's frame, A lies at -tb); A's deepest
+  } else if (k < 6) {
+    // B's face j towards A (outward sigma e_j in B's frame; A lies at -tb); A's deepest
     // vertex along -sigma e_j.
-    const int j = kb;
-    const double sigma = tb[j] > 0.0 ? -1.0 : 1.0;
+    const int j = k - 3;
+    const double sigma = f.tb[j] > 0.0 ? -1.0 : 1.0;
     Vec3 a;
     for (int i = 0; i < 3; ++i) a[i] = sigma * r(i, j) > 0.0 ? -ha[i] : ha[i];
-    const Vec3 l = r.transpose() * a - tb;  // the vertex, B's frame
-    const int u = (j + 1) % 3, w = (j + 2) % 3;
+    const Vec3 l = r.transpose() * a - f.tb;  // the vertex, B's frame
+    const int u = j == 2 ? 0 : j + 1, w = j == 0 ? 2 : j - 1;
     if (!(std::abs(l[u]) <= hb[u] && std::abs(l[w]) <= hb[w])) return false;
     const double d = sigma * l[j] - hb[j];
     if (!(d > 0.0)) return false;
@@ -131,11 +94,104 @@ inline bool box_face_distance(const Vec3& ha, const Pose& xa, const Vec3& hb, co
     out.normal = sigma * xb.rotation.col(j);
     out.point_a = xa.position + xa.rotation * a;
     out.point_b = xb.position + xb.rotation * m;
+  } else {
+    // A's edge along e_i and B's along R_j, the extreme ones along L (from A to B): the
+    // closest points of their lines, if inside both edges, are the closest points.
+    const int i = (k - 6) / 3, j = (k - 6) % 3;
+    const Vec3 dir = r.col(j);
+    const double bdot = dir[i], den = 1.0 - bdot * bdot;
+    if (!(den >= kBoxSatParallelSin * kBoxSatParallelSin)) return false;
+    Vec3 l = Vec3::Unit(i).cross(dir) / std::sqrt(den);
+    if (t.dot(l) < 0.0) l = -l;
+    const Vec3 lb = r.transpose() * l;
+    Vec3 a0, b0;
+    for (int m = 0; m < 3; ++m) {
+      a0[m] = m == i ? 0.0 : (l[m] > 0.0 ? ha[m] : -ha[m]);
+      b0[m] = m == j ? 0.0 : (lb[m] > 0.0 ? -hb[m] : hb[m]);
+    }
+    const Vec3 q0 = t + r * b0;
+    const Vec3 w0 = a0 - q0;
+    const double dw = w0[i], ew = dir.dot(w0);
+    const double sa = (bdot * ew - dw) / den, sb = (ew - bdot * dw) / den;
+    if (!(std::abs(sa) <= ha[i] && std::abs(sb) <= hb[j])) return false;
+    Vec3 p = a0;
+    p[i] = sa;
+    const Vec3 q = q0 + sb * dir;
+    const double d = (q - p).dot(l);
+    if (!(d > 0.0)) return false;
+    out.distance = d;
+    out.normal = -(xa.rotation * l);
+    out.point_a = xa.position + xa.rotation * p;
+    out.point_b = xa.position + xa.rotation * q;
   }
   out.intersecting = false;
   out.iterations = 0;
   out.simplex.count = 0;
   return true;
+}
+
+// The axis of largest positive gap among the 15 (numbering above), -1 if none.
+inline int widest_axis(const Vec3& ha, const Vec3& hb, const Frame& f) {
+  const Mat3& r = f.r;
+  const Mat3& ar = f.ar;
+  const Vec3& t = f.t;
+  // Gaps on A's face axes (rows of |R| against hb) and on B's (columns against ha).
+  const Vec3 gap_a = t.cwiseAbs() - ha - ar * hb;
+  const Vec3 gap_b = f.tb.cwiseAbs() - ar.transpose() * ha - hb;
+  int ka, kb;
+  const double ga = gap_a.maxCoeff(&ka), gb = gap_b.maxCoeff(&kb);
+  const double face_best = std::max(ga, gb);
+  int best_axis = face_best > 0.0 ? (ga >= gb ? ka : 3 + kb) : -1;
+  // Edge axes e_i x R_j: gap = (|t . L| - ra - rb) / |L|, as in box_sat.hpp, skipped
+  // for (nearly) parallel edges. Only a positive gap can win, so gaps are compared
+  // squared, without a root.
+  const double fb = std::max(face_best, 0.0), fb2 = fb * fb;
+  double best_num = 0.0, best_len2 = 1.0;  // the edge winner's gap = num / sqrt(len2)
+  bool edge = false;
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = i == 2 ? 0 : i + 1, i2 = i == 0 ? 2 : i - 1;
+    for (int j = 0; j < 3; ++j) {
+      const int j1 = j == 2 ? 0 : j + 1, j2 = j == 0 ? 2 : j - 1;
+      const double len2 = r(i1, j) * r(i1, j) + r(i2, j) * r(i2, j);
+      const double ra = ha[i1] * ar(i2, j) + ha[i2] * ar(i1, j);
+      const double rb = hb[j1] * ar(i, j2) + hb[j2] * ar(i, j1);
+      const double num = std::abs(t[i2] * r(i1, j) - t[i1] * r(i2, j)) - ra - rb;
+      const bool beats = num > 0.0 && num * num > fb2 * len2 &&
+                         (!edge || num * num * best_len2 > best_num * best_num * len2);
+      if (beats && len2 >= kBoxSatParallelSin * kBoxSatParallelSin) {
+        edge = true;
+        best_axis = 6 + 3 * i + j;
+        best_num = num;
+        best_len2 = len2;
+      }
+    }
+  }
+  return best_axis;
+}
+
+}  // namespace box_distance_detail
+
+// axis: in, an axis to try first (last step's answer; -1: none); out, the axis that
+// answered (-1 when the test answers nothing). Any axis whose witness holds gives the
+// exact answer, so the hint changes the cost, not the result beyond rounding.
+inline bool box_face_distance(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& xb,
+                              GjkResult& out, int& axis) {
+  using namespace box_distance_detail;
+  const Frame f = make_frame(xa, xb);
+  if (axis >= 0 && witness(ha, xa, hb, xb, f, axis, out)) return true;
+  const int k = widest_axis(ha, hb, f);
+  if (k >= 0 && k != axis && witness(ha, xa, hb, xb, f, k, out)) {
+    axis = k;
+    return true;
+  }
+  axis = -1;
+  return false;
+}
+
+inline bool box_face_distance(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& xb,
+                              GjkResult& out) {
+  int axis = -1;
+  return box_face_distance(ha, xa, hb, xb, out, axis);
 }
 
 }  // namespace tangle

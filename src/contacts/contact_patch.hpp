@@ -370,16 +370,17 @@ inline int incident_face_pieces(const Vec3& hi, const Pose& xi, const Vec3& e,
     up[2][j] = f->hi;
     count = 2;
   }
-  static constexpr double kSu[4] = {1.0, -1.0, -1.0, 1.0};
-  static constexpr double kSv[4] = {1.0, 1.0, -1.0, -1.0};
-  for (int s = 0; s < (split ? 3 : 1); ++s)
-    for (int k = 0; k < 4; ++k) {
-      Vec3 l;
-      l[m] = side;
-      l[a] = kSu[k] > 0.0 ? up[s][0] : lo[s][0];
-      l[b] = kSv[k] > 0.0 ? up[s][1] : lo[s][1];
-      out[s][k] = xi.position + xi.rotation * l;
-    }
+  // Corners as the face centre plus multiples of the two in-plane axes (the same points
+  // as the rotated local corners, to rounding; 4 multiply-adds a corner, not a matrix).
+  const Vec3 centre = xi.position + side * xi.rotation.col(m);
+  const Vec3 ca = xi.rotation.col(a), cb = xi.rotation.col(b);
+  for (int s = 0; s < (split ? 3 : 1); ++s) {
+    const Vec3 ua = up[s][0] * ca, la = lo[s][0] * ca, ub = up[s][1] * cb, lb = lo[s][1] * cb;
+    out[s][0] = centre + ua + ub;
+    out[s][1] = centre + la + ub;
+    out[s][2] = centre + la + lb;
+    out[s][3] = centre + ua + lb;
+  }
   return count;
 }
 

@@ -49,11 +49,15 @@ struct NarrowStats {
 // point is the 3 sign bits of a corner (a sphere core is its centre). Bits 0-2 hold
 // the count, then 6 bits per point (A's corner, B's corner); count 0 = cold start. Bit
 // 31 (kSimplexFaceFlag) says the closed-form face test resolved the pair last step,
-// which keeps the pair off the 15-axis test as a GJK simplex does. 0 = nothing cached.
+// with the axis that answered in bits 27-30 (tried first next step), and keeps the
+// pair off the 15-axis test as a GJK simplex does. 0 = nothing cached. The word is
+// carried through rebuilds and checkpoints, so the bits never depend on when the
+// lists were rebuilt.
 inline bool simplex_encodable(const Piece& p) {
   return p.kind == PieceKind::Box || p.kind == PieceKind::Sphere;
 }
 inline constexpr std::uint32_t kSimplexFaceFlag = 1u << 31;
+inline constexpr std::uint32_t kSimplexBits = (1u << 27) - 1;  // count and 4 points
 inline std::uint32_t corner_bits(const Vec3& local) {
   return (local.x() > 0.0 ? 1u : 0u) | (local.y() > 0.0 ? 2u : 0u) | (local.z() > 0.0 ? 4u : 0u);
 }
@@ -131,10 +135,12 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
   }
   GjkResult g;
   const bool box_pair = pa.kind == PieceKind::Box && pb.kind == PieceKind::Box;
-  if (box_pair && box_face_distance(pa.shape.core_half_extents, xa, pb.shape.core_half_extents, xb, g)) {
+  int face_axis = simplex & kSimplexFaceFlag ? static_cast<int>((simplex >> 27) & 15u) : -1;
+  if (box_pair && box_face_distance(pa.shape.core_half_extents, xa, pb.shape.core_half_extents, xb,
+                                    g, face_axis)) {
     // Exact (box_distance.hpp); last step's simplex stays for when GJK is needed again.
     ++st.face;
-    simplex |= kSimplexFaceFlag;
+    simplex = (simplex & kSimplexBits) | kSimplexFaceFlag | static_cast<std::uint32_t>(face_axis) << 27;
   } else {
     ++st.gjk;
     // Warm start from last step's simplex (84 ns against 345 cold, measured); a

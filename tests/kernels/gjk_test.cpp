@@ -1263,7 +1263,7 @@ TEST(BoxFaceDistance, ExactWhereItAnswers) {
   const Vec3 h = box.core_half_extents;
   const double reach = 2.0 * kSpacerCrust;
   const double s_max = 2.0 * bounding_radius(box) + 5e-3;
-  int answered[2] = {0, 0}, separated[2] = {0, 0}, intersecting = 0, edge_edge = 0;
+  int answered[2] = {0, 0}, separated[2] = {0, 0}, intersecting = 0, edge_edge = 0, hinted = 0;
   double worst_d = 0.0, worst_n = 0.0, worst_gjk = 0.0;
   for (int family = 0; family < 2; ++family) {
     for (int k = 0; k < 3000; ++k) {
@@ -1328,6 +1328,19 @@ TEST(BoxFaceDistance, ExactWhereItAnswers) {
       if (std::max((pa.rotation.transpose() * f.normal).cwiseAbs().maxCoeff(),
                    (pb.rotation.transpose() * f.normal).cwiseAbs().maxCoeff()) < 1.0 - 1e-12)
         ++edge_edge;
+      // Any axis whose witness holds is exact: a hint (last step's axis in the narrow
+      // phase) changes the cost only.
+      for (int hint = 0; hint < 15; ++hint) {
+        GjkResult fh;
+        int axis = hint;
+        if (!box_face_distance(h, pa, h, pb, fh, axis)) continue;
+        ++hinted;
+        EXPECT_LE(std::abs(fh.distance - o.distance), kDistTol);
+        if (o.distance > kMinNormalDist) {
+          EXPECT_LE(angle_between(fh.normal, o.normal), kNormalTol);
+        }
+        EXPECT_LE((fh.point_a - fh.point_b - fh.distance * fh.normal).norm(), kPointTol);
+      }
       const GjkResult g = gjk_distance(box, pa, box, pb);
       ASSERT_FALSE(g.intersecting);
       worst_gjk = std::max(worst_gjk, std::abs(g.distance - f.distance));
@@ -1345,6 +1358,7 @@ TEST(BoxFaceDistance, ExactWhereItAnswers) {
   EXPECT_GT(answered[1], 8 * separated[1] / 10);
   EXPECT_GT(edge_edge, answered[1] / 10);
   EXPECT_GT(intersecting, 300);
+  EXPECT_GE(hinted, answered[0] + answered[1]);
 }
 
 }  // namespace
