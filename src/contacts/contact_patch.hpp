@@ -130,18 +130,32 @@ inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const 
                            const std::array<Vec3, 4>& corners, double reach, bool need_area,
                            bool need_p, PatchSums& s) {
   using namespace patch_detail;
-  Poly a, b;
-  a.n = 4;
+  Poly pa, pb;
+  pa.n = 4;
+  double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
   for (int i = 0; i < 4; ++i) {
     const Vec3 d = corners[i] - o;
-    a.p[i] = PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+    pa.p[i] = PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+    umin = std::min(umin, pa.p[i].u);
+    umax = std::max(umax, pa.p[i].u);
+    vmin = std::min(vmin, pa.p[i].v);
+    vmax = std::max(vmax, pa.p[i].v);
   }
+  // Clipping by a half-plane no vertex crosses would return the same vertices in the same
+  // order: those passes are skipped (the clipped polygon stays within the quad's box).
+  Poly* cur = &pa;
+  Poly* nxt = &pb;
+  auto pass = [&](auto f) {
+    clip(*cur, *nxt, f);
+    std::swap(cur, nxt);
+  };
   if (bounded) {
-    clip(a, b, [uhi](const PVert& q) { return q.u - uhi; });
-    clip(b, a, [ulo](const PVert& q) { return ulo - q.u; });
-    clip(a, b, [vhi](const PVert& q) { return q.v - vhi; });
-    clip(b, a, [vlo](const PVert& q) { return vlo - q.v; });
+    if (umax > uhi) pass([uhi](const PVert& q) { return q.u - uhi; });
+    if (umin < ulo) pass([ulo](const PVert& q) { return ulo - q.u; });
+    if (vmax > vhi) pass([vhi](const PVert& q) { return q.v - vhi; });
+    if (vmin < vlo) pass([vlo](const PVert& q) { return vlo - q.v; });
   }
+  const Poly& a = *cur;
   if (a.n < 3) return;
   s.area += polygon_area(a);
   // Area, first and second moments of the overlap polygon (fan of signed triangles).
@@ -155,7 +169,10 @@ inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const 
     s.avv += tri / 6.0 * (r0.v * r0.v + r1.v * r1.v + r2.v * r2.v + r0.v * r1.v + r1.v * r2.v + r0.v * r2.v);
     s.auv += tri / 12.0 * (2 * r0.u * r0.v + 2 * r1.u * r1.v + 2 * r2.u * r2.v + r0.u * r1.v + r1.u * r0.v + r1.u * r2.v + r2.u * r1.v + r0.u * r2.v + r2.u * r0.v);
   }
-  clip(a, b, [reach](const PVert& q) { return q.g - reach; });  // keep p = reach - g >= 0
+  double gmax = -1e300;
+  for (int i = 0; i < a.n; ++i) gmax = std::max(gmax, a.p[i].g);
+  if (gmax > reach) clip(a, *nxt, [reach](const PVert& q) { return q.g - reach; });  // keep p = reach - g >= 0
+  const Poly& b = gmax > reach ? *nxt : a;
   if (b.n < 3) return;
   s.reached = true;
   // Integrals over the polygon by a fan of triangles (signed areas; the sign cancels):
