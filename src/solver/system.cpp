@@ -455,17 +455,20 @@ void System::generic_contacts(NarrowStats& st) {
         if (c1.status != ContactStatus::Contact) continue;
         const double cosn = c1.normal.dot(c2.normal);
         if (!(cosn > kMergeCosZero)) continue;
+        // A flat contact's bed already leaves out the band its piece shares with the
+        // other piece (FaceSplit, contact_patch.hpp): no duplicate to share with there.
+        // Sharing a bed by a weight of where its point lies made the forces
+        // non-conservative (measured: two crosses leaning face to face crept for ever
+        // at 1e-5 m/s in a poured column). (Tested first: the shared region's depth
+        // costs four point-in-piece tests.)
+        const double bed_free = (1.0 - c1.w_bed) * (1.0 - c2.w_bed);
+        if (!(bed_free > 0.0)) continue;
         const PairContact &p1 = cs.pairs[k], &p2 = cs.pairs[k2];
         double phi = 0.0;
         if (p1.pa == p2.pa) phi = shared_weight(b, tb, p1.pb, p2.pb, c1.point, c2.point);
         if (p1.pb == p2.pb) phi = std::max(phi, shared_weight(a, ta, p1.pa, p2.pa, c1.point, c2.point));
         phi *= smoothstep01((cosn - kMergeCosZero) / (kMergeCos - kMergeCosZero));
-        // A flat contact's bed already leaves out the band its piece shares with the
-        // other piece (FaceSplit, contact_patch.hpp): no duplicate to share with there.
-        // Sharing a bed by a weight of where its point lies made the forces
-        // non-conservative (measured: two crosses leaning face to face crept for ever
-        // at 1e-5 m/s in a poured column).
-        phi *= (1.0 - c1.w_bed) * (1.0 - c2.w_bed);
+        phi *= bed_free;
         copies[k - k0] += phi;
         copies[k2 - k0] += phi;
       }
