@@ -4,6 +4,9 @@
 //   BM_GjkWarmSimplex   the same warm-started from the previous step's simplex
 //   BM_BoxSat15         15-axis SAT on the sharp boxes (box_sat, margin 0)
 //   BM_BoxSatCached     re-test of the previous step's separating axis
+//   BM_FaceTest         box_face_distance (closed-form face / edge witness) on the pairs
+//                       in crust contact, no hint; BM_FaceTestHinted with the axis that
+//                       answered the previous step (the narrow phase's case)
 //   BM_CcdMpr           libccd ccdMPRPenetration on the sharp boxes
 //   BM_CcdGjkIntersect  libccd ccdGJKIntersect on the sharp boxes
 //   BM_CcdFallback      ccd_crust_contact (EPA + polishing) on pairs whose cores intersect
@@ -17,6 +20,7 @@
 #include <random>
 #include <vector>
 
+#include "kernels/box_distance.hpp"
 #include "kernels/box_sat.hpp"
 #include "kernels/ccd_fallback.hpp"
 #include "kernels/convex_shapes.hpp"
@@ -30,6 +34,7 @@ struct Pair {
   Pose pa, pb;         // this step
   GjkSimplex simplex;  // from the previous step
   int sat_axis;        // previous step's separating axis, -1 if none
+  int face_axis;       // previous step's answering axis of box_face_distance, -1 if none
 };
 
 const ConvexPiece& spacer() {
@@ -75,6 +80,9 @@ std::vector<Pair> make_pairs(bool deep) {
     p.simplex = g.simplex;
     const BoxSatResult s = box_sat(half, prev_a, half, prev_b, 0.0);
     p.sat_axis = s.separated ? s.axis : -1;
+    GjkResult f;
+    p.face_axis = -1;
+    box_face_distance(box.core_half_extents, prev_a, box.core_half_extents, prev_b, f, p.face_axis);
     if (deep && !gjk_distance(box, p.pa, box, p.pb).intersecting) continue;
     pairs.push_back(p);
   }
@@ -146,6 +154,40 @@ void BM_BoxSatCached(benchmark::State& state) {
   state.counters["still_separated"] = double(still) / double(state.iterations());
 }
 BENCHMARK(BM_BoxSatCached);
+
+// The pairs in crust contact whose cores do not intersect: where the face test runs.
+const std::vector<Pair>& touching_pairs() {
+  static const std::vector<Pair> t = [] {
+    std::vector<Pair> out;
+    const ConvexPiece& box = spacer();
+    for (const Pair& p : pairs()) {
+      const GjkResult g = gjk_distance(box, p.pa, box, p.pb);
+      if (!g.intersecting && g.distance < 2.0 * box.crust) out.push_back(p);
+    }
+    return out;
+  }();
+  return t;
+}
+
+void face_test(benchmark::State& state, bool hinted) {
+  const auto& ps = touching_pairs();
+  const Vec3 h = spacer().core_half_extents;
+  std::size_t i = 0;
+  long answered = 0;
+  for (auto _ : state) {
+    const Pair& p = ps[i++ % ps.size()];
+    GjkResult g;
+    int axis = hinted ? p.face_axis : -1;
+    answered += box_face_distance(h, p.pa, h, p.pb, g, axis);
+    benchmark::DoNotOptimize(g);
+  }
+  state.counters["answered"] = double(answered) / double(state.iterations());
+  state.counters["pairs"] = double(ps.size());
+}
+void BM_FaceTest(benchmark::State& state) { face_test(state, false); }
+BENCHMARK(BM_FaceTest);
+void BM_FaceTestHinted(benchmark::State& state) { face_test(state, true); }
+BENCHMARK(BM_FaceTestHinted);
 
 const ConvexPiece& sharp_spacer() {
   static const ConvexPiece box = make_box(Vec3(13.5e-3, 1.0e-3, 1.5e-3), 0.0);

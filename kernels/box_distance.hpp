@@ -38,19 +38,15 @@ namespace tangle {
 
 namespace box_distance_detail {
 
-// The pair in A's frame: B's axes (columns of r), |r|, B's centre t, and t along B's axes.
+// The pair in A's frame: B's axes (columns of r) and B's centre t.
 struct Frame {
-  Mat3 r, ar;
-  Vec3 t, tb;
+  Mat3 r;
+  Vec3 t;
 };
 
 inline Frame make_frame(const Pose& xa, const Pose& xb) {
-  Frame f;
-  f.r = xa.rotation.transpose() * xb.rotation;
-  f.ar = f.r.cwiseAbs();
-  f.t = xa.rotation.transpose() * (xb.position - xa.position);
-  f.tb = f.r.transpose() * f.t;
-  return f;
+  return Frame{xa.rotation.transpose() * xb.rotation,
+               xa.rotation.transpose() * (xb.position - xa.position)};
 }
 
 // The witness of axis k (box_sat.hpp's numbering: 0-2 A's faces, 3-5 B's, 6 + 3 i + j
@@ -80,10 +76,11 @@ inline bool witness(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& 
     // B's face j towards A (outward sigma e_j in B's frame; A lies at -tb); A's deepest
     // vertex along -sigma e_j.
     const int j = k - 3;
-    const double sigma = f.tb[j] > 0.0 ? -1.0 : 1.0;
+    const double tbj = r.col(j).dot(t);  // B's centre along its axis j, from A's centre
+    const double sigma = tbj > 0.0 ? -1.0 : 1.0;
     Vec3 a;
     for (int i = 0; i < 3; ++i) a[i] = sigma * r(i, j) > 0.0 ? -ha[i] : ha[i];
-    const Vec3 l = r.transpose() * a - f.tb;  // the vertex, B's frame
+    const Vec3 l = r.transpose() * (a - t);  // the vertex, B's frame
     const int u = j == 2 ? 0 : j + 1, w = j == 0 ? 2 : j - 1;
     if (!(std::abs(l[u]) <= hb[u] && std::abs(l[w]) <= hb[w])) return false;
     const double d = sigma * l[j] - hb[j];
@@ -133,11 +130,11 @@ inline bool witness(const Vec3& ha, const Pose& xa, const Vec3& hb, const Pose& 
 // The axis of largest positive gap among the 15 (numbering above), -1 if none.
 inline int widest_axis(const Vec3& ha, const Vec3& hb, const Frame& f) {
   const Mat3& r = f.r;
-  const Mat3& ar = f.ar;
+  const Mat3 ar = r.cwiseAbs();
   const Vec3& t = f.t;
   // Gaps on A's face axes (rows of |R| against hb) and on B's (columns against ha).
   const Vec3 gap_a = t.cwiseAbs() - ha - ar * hb;
-  const Vec3 gap_b = f.tb.cwiseAbs() - ar.transpose() * ha - hb;
+  const Vec3 gap_b = (r.transpose() * t).cwiseAbs() - ar.transpose() * ha - hb;
   int ka, kb;
   const double ga = gap_a.maxCoeff(&ka), gb = gap_b.maxCoeff(&kb);
   const double face_best = std::max(ga, gb);
