@@ -51,17 +51,44 @@ void CellGrid::sort(std::span<const Vec3> x, double min_cell, std::vector<std::u
   for (std::size_t i = 0; i < n; ++i) perm[cursor[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
 }
 
+namespace {
+// Half shell: the 13 neighbour cells lexicographically after the own cell.
+constexpr int kShell[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
+                               {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
+                               {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+}  // namespace
+
+void CellGrid::cell_pairs(long c, std::span<const Vec3> x, std::span<const double> r, double margin,
+                          std::vector<IndexPair>& buf) const {
+  const int nx = n_[0], ny = n_[1], nz = n_[2];
+  const int cx = static_cast<int>(c % nx);
+  const int cy = static_cast<int>((c / nx) % ny);
+  const int cz = static_cast<int>(c / (static_cast<long>(nx) * ny));
+  const std::uint32_t b0 = cell_start_[c], b1 = cell_start_[c + 1];
+  for (std::uint32_t i = b0; i < b1; ++i) {
+    const Vec3 xi = x[i];
+    const double ri = r[i] + margin;
+    for (std::uint32_t j = i + 1; j < b1; ++j) {
+      const double cut = ri + r[j];
+      if ((xi - x[j]).squaredNorm() < cut * cut) buf.emplace_back(i, j);
+    }
+    for (const auto& o : kShell) {
+      const int ox = cx + o[0], oy = cy + o[1], oz = cz + o[2];
+      if (ox < 0 || oy < 0 || oz < 0 || ox >= nx || oy >= ny || oz >= nz) continue;
+      const long oc = (static_cast<long>(oz) * ny + oy) * nx + ox;
+      for (std::uint32_t j = cell_start_[oc]; j < cell_start_[oc + 1]; ++j) {
+        const double cut = ri + r[j];
+        if ((xi - x[j]).squaredNorm() < cut * cut) buf.emplace_back(std::min(i, j), std::max(i, j));
+      }
+    }
+  }
+}
+
 void CellGrid::find_pairs(std::span<const Vec3> x, std::span<const double> r, double margin,
                           std::vector<IndexPair>& out) {
-  // Half shell: the 13 neighbour cells lexicographically after the own cell.
-  static constexpr int kShell[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},
-                                        {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1},
-                                        {0, 0, 1},  {1, 0, 1},  {-1, 1, 1}, {0, 1, 1},
-                                        {1, 1, 1}};
   const int nthreads = omp_get_max_threads();
   if (static_cast<int>(thread_pairs_.size()) < nthreads) thread_pairs_.resize(nthreads);
   const long cells = static_cast<long>(cell_count());
-  const int nx = n_[0], ny = n_[1], nz = n_[2];
   int used_threads = 1;
   out.clear();
 #pragma omp parallel if (x.size() >= kMinParallel)
@@ -74,35 +101,19 @@ void CellGrid::find_pairs(std::span<const Vec3> x, std::span<const double> r, do
     std::vector<IndexPair>& buf = tid == 0 ? out : thread_pairs_[tid];
     buf.clear();
 #pragma omp for schedule(static)
-    for (long c = 0; c < cells; ++c) {
-      const int cx = static_cast<int>(c % nx);
-      const int cy = static_cast<int>((c / nx) % ny);
-      const int cz = static_cast<int>(c / (static_cast<long>(nx) * ny));
-      const std::uint32_t b0 = cell_start_[c], b1 = cell_start_[c + 1];
-      for (std::uint32_t i = b0; i < b1; ++i) {
-        const Vec3 xi = x[i];
-        const double ri = r[i] + margin;
-        for (std::uint32_t j = i + 1; j < b1; ++j) {
-          const double cut = ri + r[j];
-          if ((xi - x[j]).squaredNorm() < cut * cut) buf.emplace_back(i, j);
-        }
-        for (const auto& o : kShell) {
-          const int ox = cx + o[0], oy = cy + o[1], oz = cz + o[2];
-          if (ox < 0 || oy < 0 || oz < 0 || ox >= nx || oy >= ny || oz >= nz) continue;
-          const long oc = (static_cast<long>(oz) * ny + oy) * nx + ox;
-          for (std::uint32_t j = cell_start_[oc]; j < cell_start_[oc + 1]; ++j) {
-            const double cut = ri + r[j];
-            if ((xi - x[j]).squaredNorm() < cut * cut)
-              buf.emplace_back(std::min(i, j), std::max(i, j));
-          }
-        }
-      }
-    }
+    for (long c = 0; c < cells; ++c) cell_pairs(c, x, r, margin, buf);
   }
   std::size_t total = out.size();
   for (int t = 1; t < used_threads; ++t) total += thread_pairs_[t].size();
   out.reserve(total);
   for (int t = 1; t < used_threads; ++t) out.insert(out.end(), thread_pairs_[t].begin(), thread_pairs_[t].end());
+}
+
+void CellGrid::find_pairs_in(std::span<const Vec3> x, std::span<const double> r, double margin,
+                             std::size_t c0, std::size_t c1, std::vector<IndexPair>& out) const {
+  out.clear();
+  c1 = std::min(c1, cell_count());
+  for (std::size_t c = c0; c < c1; ++c) cell_pairs(static_cast<long>(c), x, r, margin, out);
 }
 
 void brute_force_pairs(std::span<const Vec3> x, std::span<const double> r, double margin,

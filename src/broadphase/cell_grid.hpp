@@ -34,6 +34,12 @@ class CellGrid {
   void find_pairs(std::span<const Vec3> x, std::span<const double> r, double margin,
                   std::vector<IndexPair>& out);
 
+  // The pairs of find_pairs found from the particles of cells [c0, c1), in its order: the
+  // whole list is the concatenation over consecutive ranges (a caller that streams the
+  // candidates holds one block of cells at a time). Serial; replaces out's contents.
+  void find_pairs_in(std::span<const Vec3> x, std::span<const double> r, double margin,
+                     std::size_t c0, std::size_t c1, std::vector<IndexPair>& out) const;
+
   int nx() const { return n_[0]; }
   int ny() const { return n_[1]; }
   int nz() const { return n_[2]; }
@@ -41,6 +47,10 @@ class CellGrid {
   std::size_t cell_count() const { return cell_start_.empty() ? 0 : cell_start_.size() - 1; }
 
  private:
+  // Appends the pairs of cell c (its particles against the rest of the cell and the
+  // half shell).
+  void cell_pairs(long c, std::span<const Vec3> x, std::span<const double> r, double margin,
+                  std::vector<IndexPair>& buf) const;
   Vec3 origin_ = Vec3::Zero();
   double cell_ = 1.0;
   int n_[3] = {1, 1, 1};

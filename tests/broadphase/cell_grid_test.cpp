@@ -261,6 +261,30 @@ TEST(CellGrid, SamePairListForOneAndTwoThreads) {
   EXPECT_TRUE(lists[0] == lists[1]);
 }
 
+// The list streamed by blocks of cells (find_pairs_in, as System::rebuild hands the
+// candidates of non-lean rows to ContactSet) is find_pairs' list, in its order.
+TEST(CellGrid, BlocksOfCellsConcatenateToTheList) {
+  const Packing p = clustered_packing(5000, kR0, 4);
+  const double margin = 0.2 * kR0;
+  CellGrid grid;
+  std::vector<std::uint32_t> perm;
+  grid.sort(p.x, 2.0 * p.r_max + margin, perm);
+  std::vector<Vec3> xs(p.x.size());
+  std::vector<double> rs(p.x.size());
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    xs[k] = p.x[perm[k]];
+    rs[k] = p.r[perm[k]];
+  }
+  std::vector<IndexPair> whole, streamed, block;
+  grid.find_pairs(xs, rs, margin, whole);
+  for (std::size_t c = 0; c < grid.cell_count(); c += 37) {
+    grid.find_pairs_in(xs, rs, margin, c, c + 37, block);
+    streamed.insert(streamed.end(), block.begin(), block.end());
+  }
+  EXPECT_GT(whole.size(), 0u);
+  EXPECT_TRUE(whole == streamed);
+}
+
 // Degenerate inputs: no particle, one particle, all particles at the same point.
 TEST(CellGrid, DegenerateInputs) {
   CellGrid grid;
