@@ -127,10 +127,18 @@ std::vector<MemoryLine> memory_breakdown(const System& sys) {
   out.push_back({"pair rows: PairContact + axis + simplex + group_start",
                  static_cast<double>(bytes(c.pairs) + bytes(c.pair_axis) + bytes(c.pair_simplex) +
                                      bytes(c.group_start))});
-  out.push_back({"pair history (ContactHistory 72 B or TangentialHistory 48 B) + flag",
-                 static_cast<double>(bytes(c.pair_hist) + bytes(c.sphere_hist) + bytes(c.pair_active))});
-  out.push_back({"pair outputs (ContactOutput 72 B or SphereOutput 56 B)",
-                 static_cast<double>(bytes(c.pair_out) + bytes(c.sphere_out))});
+  out.push_back({"pair history (Contact 72 B, Piece 56 B or TangentialHistory 48 B) + flag",
+                 static_cast<double>(bytes(c.pair_hist) + bytes(c.piece_hist) + bytes(c.sphere_hist) +
+                                     bytes(c.pair_active))});
+  // pair_out is address space for every row; the force loop writes the touching rows'
+  // slots from the front (and at most a block per thread more): what is resident.
+  const double out_written =
+      std::min<double>(static_cast<double>(c.pair_out.size()),
+                       static_cast<double>(c.active_pair_count()) +
+                           static_cast<double>(ContactSet::kSlotBlock) * omp_get_max_threads());
+  out.push_back({"pair outputs (ContactOutput 72 B, touching rows' slots written; or SphereOutput 56 B)",
+                 (c.pair_out.empty() ? 0.0 : out_written * sizeof(ContactOutput)) +
+                     static_cast<double>(bytes(c.pair_slot) + bytes(c.sphere_out))});
   out.push_back({"transposed list (inc, inc_start)",
                  static_cast<double>(bytes(c.inc) + bytes(c.inc_start))});
   out.push_back({"wall rows (contact, history, flag, output, start)",
@@ -157,22 +165,24 @@ std::vector<MemoryLine> memory_breakdown(const System& sys) {
     rs[k] = radius[perm[k]];
   }
   grid.find_pairs(xs, rs, sys.skin(), cand);
-  // What a rebuild carries: the snapshot System::step takes (lean: SphereCarry records).
-  std::vector<KeyedHistory> carry;
-  std::vector<SphereCarry> sphere_carry;
-  sys.contacts.collect_carry(s, carry, sphere_carry);
+  // What a rebuild carries: the snapshot System::step takes.
+  ContactSet::Carry carry;
+  sys.contacts.collect_carry(s, carry);
+  const std::size_t carried = carry.keyed.size() + carry.spheres.size() + carry.pieces.size();
   out.push_back({"System: radius, perm, piece offsets (12 B + 4 B per particle)",
                  static_cast<double>(n * (8 + 4 + 4))});
   if (!spheres) out.push_back({"System: piece poses (96 B per piece)", static_cast<double>(pieces * sizeof(Pose))});
-  // The list, plus the buffers of threads 1.. (their share, (T - 1) / T of it).
+  // The list, plus the buffers of threads 1.. (their share, (T - 1) / T of it); only
+  // the lean layout holds one (the others stream them, a block of cells at a time).
   const double t = omp_get_max_threads();
-  out.push_back({"candidate pairs: list + thread buffers (8 B x (2 - 1/T))",
-                 static_cast<double>(cand.size() * sizeof(IndexPair)) * (2.0 - 1.0 / t)});
+  out.push_back({"candidate pairs: list + thread buffers (8 B x (2 - 1/T)), lean layout only",
+                 sys.contacts.lean() ? static_cast<double>(cand.size() * sizeof(IndexPair)) * (2.0 - 1.0 / t)
+                                     : 0.0});
   out.push_back({"cell grid: cell of each particle + cell starts",
                  static_cast<double>(n * 4 + (grid.cell_count() + 1) * 4)});
-  out.push_back({"during a rebuild: carry (KeyedHistory 96 B, SphereCarry 56 B) + index",
-                 static_cast<double>(bytes(carry) + bytes(sphere_carry) +
-                                     (carry.size() + sphere_carry.size()) * 4 + (n + 2) * 4)});
+  out.push_back({"during a rebuild: carry (KeyedHistory 104 B, SphereCarry 56 B, PieceCarry 72 B) + index",
+                 static_cast<double>(bytes(carry.keyed) + bytes(carry.spheres) + bytes(carry.pieces) +
+                                     carried * 4 + (n + 2) * 4)});
   return out;
 }
 
@@ -367,10 +377,12 @@ int main(int argc, char** argv) {
       bench::report(*pk);
       System& sys = pk->sys;
       reset_peak_rss();
+      const double rss_ready = static_cast<double>(current_rss());
       // One neighbour-list rebuild inside the measured window, so that the peak
       // includes a rebuild's transient arrays (carried history, candidates) even when
       // the timed steps trigger none (a settled packing rebuilds rarely).
       sys.prepare({}, /*forces_valid=*/true);
+      const double rss_rebuilt = static_cast<double>(current_rss()), peak_rebuilt = static_cast<double>(peak_rss());
       const int steps = opt.steps > 0 ? opt.steps : steps_for(n);
       const int warmup = opt.warmup > 0 ? opt.warmup : std::max(2, steps / 5);
       omp_set_num_threads(opt.threads.front());
@@ -460,10 +472,11 @@ int main(int argc, char** argv) {
       const double order = cell_order_fraction(sys);
       std::printf("# %s N=%zu: %.2f contacts per particle, skin %.3g m, %llu rebuilds in all, "
                   "%.1f %% of the store in cell order; peak RSS while stepping %.0f B per "
-                  "particle (%.1f MiB)\n",
+                  "particle (%.1f MiB); resident when the packing was ready %.0f B, after the "
+                  "forced rebuild %.0f B (peak until then %.0f B)\n",
                   bench::shape_name(shape), n, rows.back().contacts, sys.skin(),
                   static_cast<unsigned long long>(sys.rebuild_count), 100.0 * order,
-                  peak / n, peak / 1048576.0);
+                  peak / n, peak / 1048576.0, rss_ready / n, rss_rebuilt / n, peak_rebuilt / n);
       double sum = 0;
       for (const MemoryLine& m : memory_breakdown(sys)) {
         std::printf("#   %-72s %8.1f B per particle\n", m.what.c_str(), m.bytes / n);

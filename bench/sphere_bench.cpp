@@ -227,26 +227,24 @@ void BM_HistoryCarry(benchmark::State& state) {
   omp_set_num_threads(static_cast<int>(state.range(1)));
   const double rb = sys.types[0].bounding_radius;
   const double skin = sys.skin();
-  std::vector<KeyedHistory> carry;
-  std::vector<SphereCarry> sphere_carry;
+  ContactSet::Carry carry;
   std::vector<std::uint32_t> perm;
   std::vector<IndexPair> cand;
   CellGrid grid;
   // One rebuild as System::rebuild does it, so the lists match the store.
-  sys.contacts.collect_carry(sys.store, carry, sphere_carry);
+  sys.contacts.collect_carry(sys.store, carry);
   grid.sort(sys.store.x, 2.0 * rb + skin, perm);
   sys.store.permute(perm);
   grid.find_pairs(sys.store.x, std::vector<double>(n, rb), skin, cand);
-  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean(),
-                       sphere_carry);
-  double t_collect = 0, t_rebuild = 0;
+  sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.layout());
+  double t_collect = 0, t_rebuild = 0, carried = 0;
   const Clock::time_point t0 = Clock::now();
   for (auto _ : state) {
     const Clock::time_point a = Clock::now();
-    sys.contacts.collect_carry(sys.store, carry, sphere_carry);
+    sys.contacts.collect_carry(sys.store, carry);
+    carried += static_cast<double>(carry.keyed.size() + carry.spheres.size() + carry.pieces.size());
     const Clock::time_point b = Clock::now();
-    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.lean(),
-                       sphere_carry);
+    sys.contacts.rebuild(sys.store, sys.types, sys.walls, cand, skin, carry, sys.contacts.layout());
     const Clock::time_point c = Clock::now();
     t_collect += std::chrono::duration<double>(b - a).count();
     t_rebuild += std::chrono::duration<double>(c - b).count();
@@ -257,7 +255,7 @@ void BM_HistoryCarry(benchmark::State& state) {
   state.counters["ns_per_particle"] = elapsed * per;
   state.counters["collect_ns"] = t_collect * per;
   state.counters["rebuild_ns"] = t_rebuild * per;
-  state.counters["carried_per_sphere"] = static_cast<double>(carry.size() + sphere_carry.size()) / n;
+  state.counters["carried_per_sphere"] = carried / (static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1)) * n);
   state.counters["pair_rows_per_sphere"] = static_cast<double>(sys.contacts.pairs.size()) / n;
   state.counters["threads"] = omp_get_max_threads();
 }

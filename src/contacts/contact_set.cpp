@@ -2,6 +2,11 @@
 
 #include "kernels/box_sat.hpp"
 
+#include <omp.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <optional>
 
@@ -12,12 +17,14 @@ namespace tangle {
 void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistory>& out) const {
   out.clear();
   const bool cached = pair_simplex.size() == pairs.size();
+  const bool piece = layout_ == RowLayout::Piece;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const std::uint32_t simplex = cached ? pair_simplex[k] : 0u;
     if (!pair_active[k] && simplex == 0) continue;
     const PairContact& p = pairs[k];
     out.push_back({s.id[p.a], s.id[p.b], p.pa, p.pb,
                    pair_active[k] ? pair_history(k) : ContactHistory{}, simplex, pair_active[k] != 0});
+    if (piece) out.back().twist = pair_active[k] ? piece_hist[k].twist : 0.0;
   }
   for (std::size_t k = 0; k < walls.size(); ++k) {
     if (!wall_active[k]) continue;
@@ -26,69 +33,159 @@ void ContactSet::collect_history(const ParticleStore& s, std::vector<KeyedHistor
   }
 }
 
-void ContactSet::collect_carry(const ParticleStore& s, std::vector<KeyedHistory>& out,
-                               std::vector<SphereCarry>& sphere_out) const {
-  const std::size_t np = pairs.size(), nw = walls.size();
-  if (!lean_) {
-    const bool cached = pair_simplex.size() == np;
-    std::size_t count = 0;
-#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
-    for (std::size_t k = 0; k < np; ++k) count += pair_active[k] || (cached && pair_simplex[k] != 0);
-    for (std::size_t k = 0; k < nw; ++k) count += wall_active[k] != 0;
-    sphere_out.clear();
-    out.clear();
-    out.reserve(count);
-    collect_history(s, out);
-    return;
-  }
-  // The touching pairs in row order, in parallel: a count per block of rows, the
-  // blocks' offsets, then each block writes its own (the same records in the same
-  // order for any thread count).
+namespace {
+// The records of rows [0, np) that keep(k) selects, in row order, made by make(k):
+// in parallel, a count per block of rows, the blocks' offsets, then each block writes
+// its own (the same records in the same order for any thread count), sized exactly.
+template <class T, class Keep, class Make>
+void gather_rows(std::size_t np, std::vector<T>& out, Keep&& keep, Make&& make) {
   constexpr std::size_t kBlock = 4096;
   const std::size_t nb = (np + kBlock - 1) / kBlock;
   std::vector<std::size_t> offset(nb + 1, 0);
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t b = 0; b < nb; ++b) {
     std::size_t c = 0;
-    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) c += pair_active[k] != 0;
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) c += keep(k) ? 1 : 0;
     offset[b + 1] = c;
   }
   for (std::size_t b = 0; b < nb; ++b) offset[b + 1] += offset[b];
-  std::vector<SphereCarry>().swap(sphere_out);
-  sphere_out.resize(offset[nb]);
+  std::vector<T>().swap(out);
+  out.resize(offset[nb]);
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t b = 0; b < nb; ++b) {
     std::size_t j = offset[b];
-    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k) {
-      if (!pair_active[k]) continue;
-      const PairContact& p = pairs[k];
-      sphere_out[j++] = {s.id[p.a], s.id[p.b], sphere_hist[k]};
-    }
+    for (std::size_t k = b * kBlock; k < std::min(np, (b + 1) * kBlock); ++k)
+      if (keep(k)) out[j++] = make(k);
+  }
+}
+}  // namespace
+
+void ContactSet::collect_carry(const ParticleStore& s, Carry& out) const {
+  const std::size_t np = pairs.size(), nw = walls.size();
+  out.clear();
+  if (layout_ == RowLayout::Full) {
+    const bool cached = pair_simplex.size() == np;
+    std::size_t count = 0;
+#pragma omp parallel for schedule(static) reduction(+ : count) if (np >= kMinParallel)
+    for (std::size_t k = 0; k < np; ++k) count += pair_active[k] || (cached && pair_simplex[k] != 0);
+    for (std::size_t k = 0; k < nw; ++k) count += wall_active[k] != 0;
+    out.keyed.reserve(count);
+    collect_history(s, out.keyed);
+    return;
+  }
+  if (layout_ == RowLayout::Lean) {
+    gather_rows(np, out.spheres, [&](std::size_t k) { return pair_active[k] != 0; },
+                [&](std::size_t k) {
+                  const PairContact& p = pairs[k];
+                  return SphereCarry{s.id[p.a], s.id[p.b], sphere_hist[k]};
+                });
+  } else {
+    // Every row that touches or holds a simplex (the one narrow-phase cache that is
+    // carried, see KeyedHistory::simplex).
+    const bool cached = pair_simplex.size() == np;
+    gather_rows(np, out.pieces,
+                [&](std::size_t k) { return pair_active[k] || (cached && pair_simplex[k] != 0); },
+                [&](std::size_t k) {
+                  const PairContact& p = pairs[k];
+                  PieceCarry c{s.id[p.a], s.id[p.b], static_cast<std::uint8_t>(p.pa),
+                               static_cast<std::uint8_t>(p.pb), pair_active[k], 0,
+                               cached ? pair_simplex[k] : 0u, PieceHistory{}};
+                  if (pair_active[k]) c.h = piece_hist[k];
+                  return c;
+                });
   }
   std::size_t count_w = 0;
   for (std::size_t k = 0; k < nw; ++k) count_w += wall_active[k] != 0;
-  out.clear();
-  out.reserve(count_w);
+  out.keyed.reserve(count_w);
   for (std::size_t k = 0; k < nw; ++k) {
     if (!wall_active[k]) continue;
     const WallContact& c = walls[k];
-    out.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k], 0u, true});
+    out.keyed.push_back({s.id[c.i], c.wall, c.piece, kWallFlag, wall_hist[k], 0u, true});
+  }
+}
+
+namespace {
+template <class V>
+void release(V& v) {
+  V().swap(v);
+}
+}  // namespace
+
+void ContactSet::release_outputs() {
+  if (layout_ == RowLayout::Lean) return;
+  release(pair_out);
+  release(pair_slot);
+  release(wall_out);
+  release(inc);
+}
+
+void ContactSet::release_rows() {
+  if (layout_ == RowLayout::Lean) return;
+  release(pairs);
+  release(pair_hist);
+  release(piece_hist);
+  release(pair_active);
+  release(pair_out);
+  release(pair_slot);
+  release(group_start);
+  release(pair_axis);
+  release(pair_simplex);
+  release(walls);
+  release(wall_hist);
+  release(wall_active);
+  release(wall_out);
+  release(inc);
+}
+
+void ContactSet::reset_output_slots(int threads) {
+  slot_cursor_.v.store(0, std::memory_order_relaxed);
+  const std::size_t need = pairs.size() + static_cast<std::size_t>(kSlotBlock) * std::max(threads, 1);
+  if (pair_out.size() < need) {
+    // Freed first: growing in place would copy (and so write) every row.
+    decltype(pair_out)().swap(pair_out);
+    pair_out.resize(need);
   }
 }
 
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                          std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-                         double skin, std::span<const KeyedHistory> carry, bool lean,
-                         std::span<const SphereCarry> sphere_carry) {
+                         double skin, Carry& carry, RowLayout layout) {
+  build_rows(s, types, wall_list, candidates, nullptr, skin, carry, layout);
+}
+
+void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
+                         std::span<const Wall> wall_list, const CandidateSource& candidates,
+                         double skin, Carry& carry, RowLayout layout) {
+  if (layout == RowLayout::Lean) {
+    // The lean rows are a parallel map of one whole list.
+    std::vector<IndexPair> all, block;
+    while (candidates(block)) all.insert(all.end(), block.begin(), block.end());
+    build_rows(s, types, wall_list, all, nullptr, skin, carry, layout);
+    return;
+  }
+  build_rows(s, types, wall_list, {}, &candidates, skin, carry, layout);
+}
+
+void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType> types,
+                            std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
+                            const CandidateSource* source, double skin, Carry& carry,
+                            RowLayout layout) {
   const std::size_t n = s.size();
+  const bool lean = layout == RowLayout::Lean;
 
   // Carry rows by id_a (a counting sort), for the look-ups below. The index holds
-  // k for carry[k] and nk + j for sphere_carry[j].
+  // k for keyed[k], nk + j for spheres[j] and nk + ns + j for pieces[j].
   std::uint32_t max_id = 0;
   for (std::size_t k = 0; k < n; ++k) max_id = std::max(max_id, s.id[k]);
-  const std::uint32_t nk = static_cast<std::uint32_t>(carry.size());
-  const std::uint32_t nc = nk + static_cast<std::uint32_t>(sphere_carry.size());
-  auto carry_id_a = [&](std::uint32_t k) { return k < nk ? carry[k].id_a : sphere_carry[k - nk].id_a; };
+  const std::span<const KeyedHistory> keyed = carry.keyed;
+  const std::span<const SphereCarry> spheres = carry.spheres;
+  const std::span<const PieceCarry> pieces = carry.pieces;
+  const std::uint32_t nk = static_cast<std::uint32_t>(keyed.size());
+  const std::uint32_t nks = nk + static_cast<std::uint32_t>(spheres.size());
+  const std::uint32_t nc = nks + static_cast<std::uint32_t>(pieces.size());
+  auto carry_id_a = [&](std::uint32_t k) {
+    return k < nk ? keyed[k].id_a : k < nks ? spheres[k - nk].id_a : pieces[k - nks].id_a;
+  };
   carry_start_.assign(static_cast<std::size_t>(max_id) + 2, 0);
   for (std::uint32_t k = 0; k < nc; ++k)
     if (carry_id_a(k) <= max_id) ++carry_start_[carry_id_a(k) + 1];
@@ -99,28 +196,23 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     for (std::uint32_t k = 0; k < nc; ++k)
       if (carry_id_a(k) <= max_id) carry_index_[cursor[carry_id_a(k)]++] = k;
   }
-  // The carried record of a contact: its history (full or tangential), simplex and
-  // whether it touched.
-  struct Found {
-    const ContactHistory* h = nullptr;
-    const TangentialHistory* th = nullptr;
-    std::uint32_t simplex = 0;
-    bool active = false;
-  };
+  // The carried record of a contact, by its index as above (~0u: none).
   auto find_carry = [&](std::uint32_t ia, std::uint32_t ib, std::uint16_t pa,
-                        std::uint16_t pb) -> std::optional<Found> {
-    if (ia > max_id) return std::nullopt;
+                        std::uint16_t pb) -> std::uint32_t {
+    if (ia > max_id) return ~0u;
     for (std::uint32_t r = carry_start_[ia]; r < carry_start_[ia + 1]; ++r) {
       const std::uint32_t k = carry_index_[r];
       if (k < nk) {
-        const KeyedHistory& c = carry[k];
-        if (c.id_b == ib && c.pa == pa && c.pb == pb) return Found{&c.h, nullptr, c.simplex, c.active};
+        const KeyedHistory& c = keyed[k];
+        if (c.id_b == ib && c.pa == pa && c.pb == pb) return k;
+      } else if (k < nks) {
+        if (spheres[k - nk].id_b == ib && pa == 0 && pb == 0) return k;
       } else {
-        const SphereCarry& c = sphere_carry[k - nk];
-        if (c.id_b == ib && pa == 0 && pb == 0) return Found{nullptr, &c.h, 0u, true};
+        const PieceCarry& c = pieces[k - nks];
+        if (c.id_b == ib && c.pa == pa && c.pb == pb) return k;
       }
     }
-    return std::nullopt;
+    return ~0u;
   };
 
   // Piece pairs of every candidate particle pair, oriented by id. Spheres: one row and
@@ -136,19 +228,19 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   if (lean) {
     // One sphere pair per candidate: a parallel map (every particle has one piece, so
     // there is no piece-level cull).
-    const std::size_t nc = candidates.size();
-    pairs.resize(nc);
-    group_start.resize(nc + 1);
-#pragma omp parallel for schedule(static) if (nc >= kMinParallel)
-    for (std::size_t k = 0; k < nc; ++k) {
+    const std::size_t ncand = candidates.size();
+    pairs.resize(ncand);
+    group_start.resize(ncand + 1);
+#pragma omp parallel for schedule(static) if (ncand >= kMinParallel)
+    for (std::size_t k = 0; k < ncand; ++k) {
       std::uint32_t a = candidates[k].first, b = candidates[k].second;
       if (s.id[a] > s.id[b]) std::swap(a, b);
       pairs[k] = {a, b, 0, 0};
       group_start[k] = static_cast<std::uint32_t>(k);
     }
-    group_start[nc] = static_cast<std::uint32_t>(nc);
+    group_start[ncand] = static_cast<std::uint32_t>(ncand);
   }
-  for (const IndexPair& cp : (lean ? std::span<const IndexPair>{} : candidates)) {
+  auto add_candidate = [&](const IndexPair& cp) {
     std::uint32_t a = cp.first, b = cp.second;
     if (s.id[a] > s.id[b]) std::swap(a, b);
     const ParticleType& ta = types[s.type[a]];
@@ -177,47 +269,81 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
         pairs.push_back({a, b, pa, pb});
       }
     if (group_start.back() == pairs.size()) group_start.pop_back();
+  };
+  if (!lean) {
+    if (source) {
+      std::vector<IndexPair> block;
+      while ((*source)(block))
+        for (const IndexPair& cp : block) add_candidate(cp);
+    } else {
+      for (const IndexPair& cp : candidates) add_candidate(cp);
+    }
+    group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
+    // Grown by doubling: the unused tail was never written (not resident), but it is
+    // address space a later rebuild would keep; give it back.
+    pairs.shrink_to_fit();
+    group_start.shrink_to_fit();
   }
-  if (!lean) group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
-  lean_ = lean;
+  layout_ = layout;
+  const std::size_t np = pairs.size();
   if (lean) {
     // Spheres have no separating axis or simplex to cache (5 B per row).
     std::vector<std::int8_t>().swap(pair_axis);
     std::vector<std::uint32_t>().swap(pair_simplex);
     std::vector<ContactHistory>().swap(pair_hist);
-    std::vector<ContactOutput>().swap(pair_out);
-    sphere_hist.assign(pairs.size(), TangentialHistory{});
+    std::vector<PieceHistory>().swap(piece_hist);
+    decltype(pair_out)().swap(pair_out);
+    std::vector<std::uint32_t>().swap(pair_slot);
+    sphere_hist.assign(np, TangentialHistory{});
     // Sized exactly, freed before it grows (resize would double the capacity and copy).
-    if (sphere_out.capacity() < pairs.size() + 1) std::vector<SphereOutput>().swap(sphere_out);
-    sphere_out.reserve(pairs.size() + 1);
-    sphere_out.resize(pairs.size() + 1);
+    if (sphere_out.capacity() < np + 1) std::vector<SphereOutput>().swap(sphere_out);
+    sphere_out.reserve(np + 1);
+    sphere_out.resize(np + 1);
     sphere_out.back() = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
   } else {
-    pair_axis.assign(pairs.size(), -1);
-    pair_simplex.assign(pairs.size(), 0u);
+    pair_axis.assign(np, -1);
+    pair_simplex.assign(np, 0u);
     std::vector<TangentialHistory>().swap(sphere_hist);
     std::vector<SphereOutput>().swap(sphere_out);
-    pair_hist.assign(pairs.size(), ContactHistory{});
-    pair_out.resize(pairs.size());
+    if (layout == RowLayout::Full) {
+      std::vector<PieceHistory>().swap(piece_hist);
+      pair_hist.assign(np, ContactHistory{});
+    } else {
+      std::vector<ContactHistory>().swap(pair_hist);
+      piece_hist.assign(np, PieceHistory{});
+    }
   }
-  pair_active.assign(pairs.size(), 0);
+  pair_active.assign(np, 0);
   // The look-ups only read the carry: a parallel loop, each row written by one thread.
-  const std::size_t np = pairs.size();
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t k = 0; k < np; ++k) {
     const PairContact& p = pairs[k];
-    if (const std::optional<Found> c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb)) {
-      if (!lean) pair_simplex[k] = c->simplex;
-      if (c->active) {
-        // The lean layout has no rolling slot: it is chosen only without rolling
-        // friction, where m_k stays zero (and a lean record only carries into it).
-        if (lean)
-          sphere_hist[k] = c->th ? *c->th : TangentialHistory{c->h->delta_t, c->h->n_prev};
-        else
-          pair_hist[k] = c->th ? ContactHistory{c->th->delta_t, c->th->n_prev, Vec3::Zero()} : *c->h;
-        pair_active[k] = 1;
-      }
+    const std::uint32_t c = find_carry(s.id[p.a], s.id[p.b], p.pa, p.pb);
+    if (c == ~0u) continue;
+    // The history in this layout from the record's (a layout changes only at a
+    // prepare(); the lean layout has no rolling slot: it is chosen only without rolling
+    // friction, where m_k stays zero).
+    if (c < nk) {
+      const KeyedHistory& r = keyed[c];
+      if (!lean) pair_simplex[k] = r.simplex;
+      if (!r.active) continue;
+      if (layout == RowLayout::Lean) sphere_hist[k] = TangentialHistory{r.h.delta_t, r.h.n_prev};
+      else if (layout == RowLayout::Piece) piece_hist[k] = PieceHistory{r.h.delta_t, r.h.n_prev, r.twist_value()};
+      else pair_hist[k] = r.h;
+    } else if (c < nks) {
+      const TangentialHistory& h = spheres[c - nk].h;
+      if (layout == RowLayout::Lean) sphere_hist[k] = h;
+      else if (layout == RowLayout::Piece) piece_hist[k] = PieceHistory{h.delta_t, h.n_prev, Vec3::Zero().dot(h.n_prev)};
+      else pair_hist[k] = ContactHistory{h.delta_t, h.n_prev, Vec3::Zero()};
+    } else {
+      const PieceCarry& r = pieces[c - nks];
+      if (!lean) pair_simplex[k] = r.simplex;
+      if (!r.active) continue;
+      if (layout == RowLayout::Lean) sphere_hist[k] = TangentialHistory{r.h.delta_t, r.h.n_prev};
+      else if (layout == RowLayout::Piece) piece_hist[k] = r.h;
+      else pair_hist[k] = ContactHistory{r.h.delta_t, r.h.n_prev, r.h.twist * r.h.n_prev};
     }
+    pair_active[k] = 1;
   }
 
   // Wall candidates: every piece within its bounding reach of an active wall.
@@ -239,17 +365,30 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
     }
     wall_start[i + 1] = static_cast<std::uint32_t>(walls.size());
   }
+  if (!lean) walls.shrink_to_fit();
   wall_hist.assign(walls.size(), ContactHistory{});
   wall_active.assign(walls.size(), 0);
-  wall_out.resize(walls.size());
   for (std::size_t k = 0; k < walls.size(); ++k) {
     const WallContact& c = walls[k];
-    if (const std::optional<Found> h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag);
-        h && h->h) {
-      wall_hist[k] = *h->h;
+    const std::uint32_t h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag);
+    if (h < nk) {
+      wall_hist[k] = keyed[h].h;
       wall_active[k] = 1;
     }
   }
+  // The carry and its index are needed only here (at 10^6 crosses ~450 MB): gone
+  // before the transposed list is allocated.
+  carry.clear();
+  std::vector<std::uint32_t>().swap(carry_start_);
+  std::vector<std::uint32_t>().swap(carry_index_);
+#if defined(__GLIBC__)
+  // The rebuild has freed arrays of every size; those below glibc's mmap threshold
+  // (32 MB: a Vec3 per particle at 10^6, the carry's index) were on the heap, whose
+  // free chunks stay resident until trimmed (measured at 10^6 crosses: ~85 B per cross
+  // that the outputs and poses allocated next would have come on top of).
+  if (!lean) malloc_trim(0);
+#endif
+  wall_out.resize(walls.size());
 
   // Transposed list, rows sorted by stable keys so that a particle's forces are
   // summed in an order that depends on ids only.
@@ -279,9 +418,20 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
   for (std::size_t i = 0; i < n; ++i)
     std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
               [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });
-  // The carry's index is needed only here (4 B per id and per carried contact).
-  std::vector<std::uint32_t>().swap(carry_start_);
-  std::vector<std::uint32_t>().swap(carry_index_);
+
+  if (!lean) {
+    // Output slots, after the carry is gone: the touching rows' first, zero until the
+    // next force evaluation (which hands them out again), and room for its blocks.
+    pair_slot.assign(np, 0u);
+    decltype(pair_out)().swap(pair_out);
+    reset_output_slots(omp_get_max_threads());
+    std::uint32_t next = 0;
+    for (std::size_t k = 0; k < np; ++k)
+      if (pair_active[k]) {
+        pair_slot[k] = next;
+        pair_out[next++] = ContactOutput{Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+      }
+  }
 }
 
 std::size_t ContactSet::active_pair_count() const {

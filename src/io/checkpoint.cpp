@@ -21,7 +21,7 @@ namespace tangle {
 namespace fs = std::filesystem;
 
 // A new field of these structs must be added to the checkpoint (write and load below).
-static_assert(sizeof(KeyedHistory) == 96, "KeyedHistory changed: update io/checkpoint.cpp");
+static_assert(sizeof(KeyedHistory) == 104, "KeyedHistory changed: update io/checkpoint.cpp");
 static_assert(sizeof(NarrowStats) == 6 * 8, "NarrowStats changed: update io/checkpoint.cpp");
 static_assert(sizeof(SimParams) == 8 + 24 + 8 + 8 + 8, "SimParams changed: update io/checkpoint.cpp");
 
@@ -217,8 +217,8 @@ CheckpointInfo info_of(const h5::File& f, const fs::path& path) {
     bad(path, fmt::format("not a tangle checkpoint (format '{}', expected '{}')", format, kCheckpointFormat));
   CheckpointInfo in;
   in.version = f.attr_i64("version");
-  if (in.version != kCheckpointVersion)
-    bad(path, fmt::format("checkpoint version {} is not supported (this build reads version {})",
+  if (in.version < 1 || in.version > kCheckpointVersion)
+    bad(path, fmt::format("checkpoint version {} is not supported (this build reads versions 1 to {})",
                           in.version, kCheckpointVersion));
   in.N = f.attr_u64("N");
   in.contacts = f.attr_u64("contacts");
@@ -294,6 +294,10 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     read_column<Vec3>(h, "m_k", L.history, [](KeyedHistory& r, const Vec3& v) { r.h.m_k = v; });
     read_column<std::uint32_t>(h, "simplex", L.history, [](KeyedHistory& r, std::uint32_t v) { r.simplex = v; });
     read_column<std::uint8_t>(h, "active", L.history, [](KeyedHistory& r, std::uint8_t v) { r.active = v != 0; });
+    // Version 1 has no twist column: the twist is m_k . n_prev (KeyedHistory::twist_value),
+    // what version 1's build read from m_k at the next step.
+    if (L.info.version >= 2)
+      read_column<double>(h, "twist", L.history, [](KeyedHistory& r, double v) { r.twist = v; });
     t_read += seconds_since(t1);
     auto known = [&](std::uint32_t id) {
       return id < L.store.index_of_id.size() && L.store.index_of_id[id] != ~0u;
@@ -303,7 +307,7 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
       return known(r.id_a) && (wall ? r.id_b < L.info.walls : known(r.id_b));
     };
     auto values_finite = [](const KeyedHistory& r) {
-      return finite(r.h.delta_t) && finite(r.h.n_prev) && finite(r.h.m_k);
+      return finite(r.h.delta_t) && finite(r.h.n_prev) && finite(r.h.m_k) && std::isfinite(r.twist_value());
     };
     const std::size_t k = first_failing(m, [&](std::size_t j) {
       return names_known(L.history[j]) && values_finite(L.history[j]);
@@ -436,6 +440,7 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
         write_column<Vec3>(h, "m_k", hist, [](const KeyedHistory& r) -> const Vec3& { return r.h.m_k; });
         write_column<std::uint32_t>(h, "simplex", hist, [](const KeyedHistory& r) { return r.simplex; });
         write_column<std::uint8_t>(h, "active", hist, [](const KeyedHistory& r) { return r.active ? 1 : 0; });
+        write_column<double>(h, "twist", hist, [](const KeyedHistory& r) { return r.twist_value(); });
       }
       {
         const h5::Group w = f.create_group("walls");

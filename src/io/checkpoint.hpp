@@ -1,13 +1,14 @@
 // Checkpoints: the complete state of a run in one HDF5 file (format
-// "tangle-checkpoint", version 1), so that a resumed run continues with the same bits
-// as one that never stopped (DESIGN.md decisions 3 and 8).
+// "tangle-checkpoint", version 2; version 1 files are read too), so that a resumed run
+// continues with the same bits as one that never stopped (DESIGN.md decisions 3 and 8).
 //
 // Held: the particles (every checkpointed field of TANGLE_PARTICLE_FIELDS, in storage
-// order, with their ids), the contact history (every KeyedHistory, GJK simplex
-// included), the walls' dynamic state (point, velocity, active), System::time,
-// step_count, rebuild_count, narrow_stats, SimParams, the case path and text, the
-// RunState (every field of RunState::visit) and the build. Every dataset is chunked
-// with the Fletcher32 checksum, so a damaged byte is a read error, not a silent change.
+// order, with their ids), the contact history (every KeyedHistory, GJK simplex and,
+// since version 2, the twist spring m_k . n_prev included), the walls' dynamic state
+// (point, velocity, active), System::time, step_count, rebuild_count, narrow_stats,
+// SimParams, the case path and text, the RunState (every field of RunState::visit) and
+// the build. Every dataset is chunked with the Fletcher32 checksum, so a damaged byte
+// is a read error, not a silent change.
 // 10^6 crosses: 664 MB, written in ~2 s and read back in ~1 s on the 2-core VM of
 // bench/RESULTS.md ("Checkpoint at 10^6"; bench/checkpoint_bench.cpp measures it).
 //
@@ -28,7 +29,8 @@
 namespace tangle {
 
 inline constexpr const char* kCheckpointFormat = "tangle-checkpoint";
-inline constexpr std::int64_t kCheckpointVersion = 1;
+// Version 2 adds history/twist (KeyedHistory::twist); version 1 files are read too.
+inline constexpr std::int64_t kCheckpointVersion = 2;
 
 // A checkpoint that cannot be used: the message names the file and what is wrong.
 struct CheckpointError : std::runtime_error {

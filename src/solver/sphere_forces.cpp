@@ -307,6 +307,7 @@ void System::sphere_forces(bool kick) {
             contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
         const Vec3 nxf = nrm.cross(fo.force);
         if constexpr (Rolling) {
+          cs.pair_slot[k] = static_cast<std::uint32_t>(k);  // one slot per row here
           ContactOutput& out = cs.pair_out[k];
           out.f = fo.force;
           out.ta = fo.torque - sa * nxf;

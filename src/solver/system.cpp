@@ -138,11 +138,13 @@ void System::prepare(std::span<const KeyedHistory> carry, bool forces_valid) {
   skin_ = params.skin > 0.0 ? params.skin : 0.2 * min_bounding;
 
   if (carry.empty()) {
-    contacts.collect_carry(store, carry_, sphere_carry_);
+    contacts.release_outputs();
+    contacts.collect_carry(store, carry_);
   } else {
-    carry_.assign(carry.begin(), carry.end());
-    sphere_carry_.clear();
+    carry_.clear();
+    carry_.keyed.assign(carry.begin(), carry.end());
   }
+  contacts.release_rows();
   rebuild();
   if (!forces_valid) compute_forces();
 }
@@ -163,14 +165,31 @@ void System::rebuild() {
   piece_offset_[0] = 0;
   for (std::size_t i = 0; i < n; ++i)
     piece_offset_[i + 1] = piece_offset_[i] + static_cast<std::uint32_t>(types[store.type[i]].pieces.size());
+  // The poses are rewritten by every force evaluation: not alive while the lists and
+  // the carry are (96 B per piece).
+  std::vector<Pose>().swap(piece_pose_);
+  // contacts.rebuild releases the carried history once read: ~120-450 B per particle
+  // that would otherwise stay resident between rebuilds (collect_carry sizes it again).
+  const RowLayout layout = row_layout();
+  if (layout == RowLayout::Lean) {
+    grid_.find_pairs(store.x, radius_, skin_, candidates_);
+    contacts.rebuild(store, types, walls, candidates_, skin_, carry_, layout);
+  } else {
+    // The candidates block of cells by block of cells, in the order of find_pairs'
+    // list: 30 per cross, a list of 240 B per cross never held.
+    std::vector<IndexPair>().swap(candidates_);
+    constexpr std::size_t kCellBlock = 4096;
+    std::size_t next_cell = 0;
+    const CandidateSource source = [&](std::vector<IndexPair>& block) {
+      if (next_cell >= grid_.cell_count()) return false;
+      grid_.find_pairs_in(store.x, radius_, skin_, next_cell, next_cell + kCellBlock, block);
+      next_cell += kCellBlock;
+      return true;
+    };
+    contacts.rebuild(store, types, walls, source, skin_, carry_, layout);
+  }
+  carry_.clear();
   piece_pose_.resize(piece_offset_[n]);
-  grid_.find_pairs(store.x, radius_, skin_, candidates_);
-  contacts.rebuild(store, types, walls, candidates_, skin_, carry_, spheres_only() && !rolling_,
-                   sphere_carry_);
-  // The carried history is needed only during the rebuild: ~120-200 B per sphere that
-  // would otherwise stay resident between rebuilds (collect_carry sizes it again).
-  std::vector<KeyedHistory>().swap(carry_);
-  std::vector<SphereCarry>().swap(sphere_carry_);
   wall_disp_ = 0.0;
   ++rebuild_count;
 }
@@ -213,7 +232,9 @@ void System::step() {
   stage_times.integrate += t1 - t0;
   // Pairs stay valid while 2 max_disp <= skin; walls while max_disp + wall_disp <= skin.
   if (max_disp > 0.5 * skin_ || wall_disp_ > 0.5 * skin_) {
-    contacts.collect_carry(store, carry_, sphere_carry_);
+    contacts.release_outputs();
+    contacts.collect_carry(store, carry_);
+    contacts.release_rows();
     rebuild();
     t0 = omp_get_wtime();
     stage_times.rebuild += t0 - t1;
@@ -224,6 +245,11 @@ void System::step() {
   // values as a loop of its own, so the same bits).
   forces(true);
   stage_times.forces += omp_get_wtime() - t1;
+}
+
+RowLayout System::row_layout() const {
+  if (rolling_) return RowLayout::Full;
+  return spheres_only() ? RowLayout::Lean : RowLayout::Piece;
 }
 
 bool System::spheres_only() const {
@@ -237,9 +263,10 @@ void System::compute_forces() { forces(false); }
 void System::forces(bool kick) {
   // One dispatch per step into a loop specialised for the model variant (STYLE.md).
   const bool spheres = spheres_only();
-  if (contacts.lean() != (spheres && !rolling_))
+  if (contacts.layout() != row_layout())
     throw std::logic_error("System: contact rows out of date (call prepare() after changing "
                            "types or materials)");
+  if (!contacts.lean()) contacts.reset_output_slots(omp_get_max_threads());
   const int variant = (params.memory ? 2 : 0) + (rolling_ ? 1 : 0);
   if (spheres) {
     switch (variant) {
@@ -359,20 +386,33 @@ void System::generic_contacts(NarrowStats& st) {
     Slot() {}
   };
 
-  auto apply = [&](ContactHistory& h, std::uint8_t& active, ContactOutput& out,
-                   const CrustContact& c, const ContactCoeffs& coef, double r_eff,
-                   std::uint32_t a, const Vec3& vb, const Vec3& wb, const Vec3& xb, bool wall,
-                   double share) {
+  // Rolling friction keeps the full rows (ContactHistory, its spring in m_k); without
+  // it a pair row holds a PieceHistory, the twist spring as a scalar (its definition).
+  auto apply = [&](auto& h, std::uint8_t& active, ContactOutput& out, const CrustContact& c,
+                   const ContactCoeffs& coef, double r_eff, std::uint32_t a, const Vec3& vb,
+                   const Vec3& wb, const Vec3& xb, bool wall, double share) {
+    using History = std::decay_t<decltype(h)>;
+    constexpr bool kScalarTwist = std::is_same_v<History, PieceHistory>;
     const Vec3 la = c.point - x[a], lb = c.point - xb;
     const Vec3 v_rel = (v[a] + w[a].cross(la)) - (vb + wb.cross(lb));
     if (!active) {
-      h = ContactHistory{Vec3::Zero(), c.normal, Vec3::Zero()};
+      if constexpr (kScalarTwist)
+        h = PieceHistory{Vec3::Zero(), c.normal, Vec3::Zero().dot(c.normal)};
+      else
+        h = ContactHistory{Vec3::Zero(), c.normal, Vec3::Zero()};
       active = 1;
     }
     const Vec3 w_rel = w[a] - wb;
     // The twisting spring of a patch lives in m_k (rolling friction is off for every
-    // pair that has a patch): read it before the law rotates or clears it.
-    const Vec3 twist_prev = h.m_k, n_prev = h.n_prev;
+    // pair that has a patch), m_spring n, read as m_k . n_prev: read it before the law
+    // rotates or clears it. A PieceHistory holds that product already.
+    double twist_prev;
+    if constexpr (kScalarTwist) {
+      twist_prev = h.twist;
+    } else {
+      const Vec3 m_k = h.m_k, n_prev = h.n_prev;
+      twist_prev = m_k.dot(n_prev);
+    }
     const ContactForceOut fo =
         contact_force<Memory, Rolling>(coef, c.normal, c.delta, v_rel, w_rel, r_eff, dt, h);
     Vec3 torque = fo.torque;
@@ -394,13 +434,20 @@ void System::generic_contacts(NarrowStats& st) {
       const double m_max = coef.mu * fo.fn * std::sqrt(rho2);
       double m_tw = m_damp;
       if constexpr (Memory) {
-        double m_spring = twist_prev.dot(n_prev) - coef.kt * rho2 * wn * dt;
+        double m_spring = twist_prev - coef.kt * rho2 * wn * dt;
         m_tw = m_spring + m_damp;
         if (std::abs(m_tw) > m_max) {
           m_tw = std::copysign(m_max, m_tw);
           m_spring = m_tw - m_damp;  // eq. (8)'s rule: continuous when it desaturates
         }
-        h.m_k = m_spring * n;
+        if constexpr (kScalarTwist) {
+          // What the next step reads: m_k . n_prev with n_prev = n (the law set it).
+          const Vec3 m_k = m_spring * n;
+          const Vec3 n_next = h.n_prev;
+          h.twist = m_k.dot(n_next);
+        } else {
+          h.m_k = m_spring * n;
+        }
       } else if (std::abs(m_tw) > m_max) {
         m_tw = std::copysign(m_max, m_tw);
       }
@@ -427,6 +474,12 @@ void System::generic_contacts(NarrowStats& st) {
       piece_pose_[piece_offset_[i] + p] = piece_pose(x[i], r, t.pieces[p]);
   }
   const Pose* poses = piece_pose_.data();
+  // This thread's block of output slots (ContactSet::next_output_slot).
+  std::uint32_t slot_next = 0, slot_end = 0;
+  auto* hist = [&] {
+    if constexpr (Rolling) return cs.pair_hist.data();
+    else return cs.piece_hist.data();
+  }();
 
 #pragma omp for schedule(dynamic, 64) nowait
   for (std::size_t g = 0; g < ng; ++g) {
@@ -472,14 +525,15 @@ void System::generic_contacts(NarrowStats& st) {
     }
     const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
     for (std::uint32_t k = k0; k < k1; ++k) {
-      ContactOutput& out = cs.pair_out[k];
       const CrustContact& c = cc[k - k0];
       if (c.status != ContactStatus::Contact) {
         cs.pair_active[k] = 0;
         continue;
       }
-      apply(cs.pair_hist[k], cs.pair_active[k], out, c, pp_coeffs_[ci], pp_reff_[ci], a, v[b],
-            w[b], x[b], false, 1.0 / copies[k - k0]);
+      const std::uint32_t slot = cs.next_output_slot(slot_next, slot_end);
+      cs.pair_slot[k] = slot;
+      apply(hist[k], cs.pair_active[k], cs.pair_out[slot], c, pp_coeffs_[ci], pp_reff_[ci], a,
+            v[b], w[b], x[b], false, 1.0 / copies[k - k0]);
     }
   }
 

@@ -89,6 +89,7 @@ class System {
   void resolve_coefficients();
   void rebuild();
   bool spheres_only() const;
+  RowLayout row_layout() const;
   // compute_forces, and with kick the second half kick of the step in the same pass
   // as the gather (each particle's own f and t, so the same bits as a separate loop).
   void forces(bool kick);
@@ -121,9 +122,8 @@ class System {
   std::vector<double> pp_reff_;           // reduced radius R_ij of (A5) per piece-type pair
   std::vector<double> radius_;            // bounding radius per storage index
   std::vector<std::uint32_t> perm_;
-  std::vector<IndexPair> candidates_;
-  std::vector<KeyedHistory> carry_;
-  std::vector<SphereCarry> sphere_carry_;  // the lean layout's pair carry
+  std::vector<IndexPair> candidates_;  // the lean layout's (the others stream them)
+  ContactSet::Carry carry_;            // only during a rebuild
   CellGrid grid_;
   double skin_ = 0.0;
   double max_bounding_ = 0.0;

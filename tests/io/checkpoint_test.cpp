@@ -5,6 +5,7 @@
 #include <hdf5.h>
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <tuple>
 #include <filesystem>
@@ -133,7 +134,8 @@ bool same_history(const std::vector<KeyedHistory>& a, const std::vector<KeyedHis
   for (std::size_t k = 0; k < a.size(); ++k) {
     const KeyedHistory &x = a[k], &y = b[k];
     if (x.id_a != y.id_a || x.id_b != y.id_b || x.pa != y.pa || x.pb != y.pb || x.simplex != y.simplex ||
-        x.active != y.active || std::memcmp(&x.h, &y.h, sizeof(ContactHistory)) != 0)
+        x.active != y.active || std::memcmp(&x.h, &y.h, sizeof(ContactHistory)) != 0 ||
+        std::bit_cast<std::uint64_t>(x.twist_value()) != std::bit_cast<std::uint64_t>(y.twist_value()))
       return false;
   }
   return true;
@@ -189,7 +191,7 @@ TEST(Checkpoint, RoundTripGivesTheSameBits) {
     EXPECT_FALSE(fs::exists(path.string() + ".tmp"));
 
     const CheckpointInfo info = read_checkpoint_info(path);
-    EXPECT_EQ(info.version, 1);
+    EXPECT_EQ(info.version, kCheckpointVersion);
     EXPECT_EQ(info.N, src->store.size());
     EXPECT_EQ(info.step, src->step_count);
     EXPECT_EQ(info.time, src->time);
@@ -301,6 +303,31 @@ TEST(Checkpoint, FlippedByteInADatasetIsRefused) {
   EXPECT_TRUE(latest_valid_checkpoint(dir).empty());
 }
 
+// Version 1 has no history/twist column (its build kept the twist spring in m_k): the
+// twist is m_k . n_prev, what that build read from m_k at the next step.
+TEST(Checkpoint, Version1IsRead) {
+  const fs::path dir = temp_dir("version1");
+  const fs::path p = dir / "ckpt_000001.h5";
+  const System& src = cross_run();
+  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
+  {
+    h5::File f = h5::File::open(p, true);
+    f.set_attr("version", std::int64_t{1});
+    f.close();
+  }
+  System dst = cross_case();
+  RunState back;
+  const std::vector<KeyedHistory> carry = read_checkpoint(p, dst, back);
+  EXPECT_TRUE(same_store(src.store, dst.store));
+  std::size_t twisted = 0;
+  for (const KeyedHistory& h : carry) {
+    EXPECT_TRUE(std::isnan(h.twist));
+    EXPECT_EQ(h.twist_value(), h.h.m_k.dot(h.h.n_prev));
+    twisted += h.active && h.twist_value() != 0.0;
+  }
+  EXPECT_GT(twisted, 0u);
+}
+
 TEST(Checkpoint, UnknownVersionIsRefused) {
   const fs::path dir = temp_dir("version");
   const fs::path p = good_checkpoint(dir, "ckpt_000004.h5");
@@ -355,7 +382,7 @@ TEST(Checkpoint, Describe) {
   const fs::path dir = temp_dir("describe");
   const fs::path p = good_checkpoint(dir, "ckpt_000007.h5");
   const std::string d = describe_h5(p);
-  EXPECT_NE(d.find("tangle-checkpoint version 1"), std::string::npos) << d;
+  EXPECT_NE(d.find("tangle-checkpoint version 2"), std::string::npos) << d;
   EXPECT_NE(d.find("N         12"), std::string::npos) << d;
   EXPECT_NE(d.find("phase     run"), std::string::npos) << d;
   EXPECT_NE(d.find("c.toml"), std::string::npos) << d;
