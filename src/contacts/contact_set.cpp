@@ -154,6 +154,12 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
 }
 
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
+                         std::span<const Wall> wall_list, std::vector<IndexPair>&& candidates,
+                         double skin, Carry& carry, RowLayout layout) {
+  build_rows(s, types, wall_list, candidates, nullptr, skin, carry, layout, &candidates);
+}
+
+void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                          std::span<const Wall> wall_list, const CandidateSource& candidates,
                          double skin, Carry& carry, RowLayout layout) {
   if (layout == RowLayout::Lean) {
@@ -169,7 +175,7 @@ void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> t
 void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType> types,
                             std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
                             const CandidateSource* source, double skin, Carry& carry,
-                            RowLayout layout) {
+                            RowLayout layout, std::vector<IndexPair>* owned) {
   const std::size_t n = s.size();
   const bool lean = layout == RowLayout::Lean;
 
@@ -239,6 +245,10 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
       group_start[k] = static_cast<std::uint32_t>(k);
     }
     group_start[ncand] = static_cast<std::uint32_t>(ncand);
+  }
+  if (owned) {
+    std::vector<IndexPair>().swap(*owned);
+    candidates = {};
   }
   auto add_candidate = [&](const IndexPair& cp) {
     std::uint32_t a = cp.first, b = cp.second;
@@ -422,7 +432,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   if (!lean) {
     // Output slots, after the carry is gone: the touching rows' first, zero until the
     // next force evaluation (which hands them out again), and room for its blocks.
-    pair_slot.assign(np, 0u);
+    pair_slot.assign(np, kNoSlot);
     decltype(pair_out)().swap(pair_out);
     reset_output_slots(omp_get_max_threads());
     std::uint32_t next = 0;

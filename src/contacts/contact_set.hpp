@@ -157,7 +157,7 @@ class ContactSet {
   std::vector<PieceHistory> piece_hist;
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   // The outputs of the touching rows of the full and piece layouts: row k's is
-  // pair_out[pair_slot[k]] (meaningful while pair_active[k]). The force loop hands out
+  // pair_out[pair_slot[k]]; pair_slot[k] is kNoSlot exactly when !pair_active[k]. The force loop hands out
   // the slots of a step from the front (next_output_slot: ~45 % of a cross's rows
   // touch), so the pages past them are never written and never resident: pair_out is
   // sized for every row plus a block per thread, as address space (DefaultInitAllocator).
@@ -221,6 +221,11 @@ class ContactSet {
   void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
                std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
                double skin, Carry& carry, RowLayout layout);
+  // The same, freeing the list once the rows are made from it (the lean layout: before
+  // the rows' history and outputs are allocated; 8 B per candidate).
+  void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
+               std::span<const Wall> wall_list, std::vector<IndexPair>&& candidates,
+               double skin, Carry& carry, RowLayout layout);
   // The same from candidates handed over block by block (the full and piece layouts:
   // a list of every candidate is never held; 30 per cross, 240 B).
   void rebuild(const ParticleStore& s, std::span<const ParticleType> types,
@@ -261,8 +266,10 @@ class ContactSet {
   void add_pair_outputs(std::size_t i, Vec3& f, Vec3& t) const {
     for (std::uint32_t r = inc_start[i]; r < inc_start[i + 1]; ++r) {
       const std::uint32_t code = inc[r];
-      if (!pair_active[code >> 1]) continue;
-      const ContactOutput& o = pair_out[pair_slot[code >> 1]];
+      // One load tells both whether the row touches and where its output is.
+      const std::uint32_t slot = pair_slot[code >> 1];
+      if (slot == kNoSlot) continue;
+      const ContactOutput& o = pair_out[slot];
       if (code & 1u) {
         f -= o.f;
         t += o.tb;
@@ -285,6 +292,7 @@ class ContactSet {
   // (touching rows + kSlotBlock x threads) rows of pair_out. The slots' order depends
   // on the threads' timing; what is in them, and the gather's order, do not.
   static constexpr std::uint32_t kSlotBlock = 256;
+  static constexpr std::uint32_t kNoSlot = ~0u;  // pair_slot of a row not touching
   // Before a step's force loop on `threads` threads: the cursor back to 0, pair_out
   // sized for the worst case (the identity slots of the full layout's sphere loop fit).
   void reset_output_slots(int threads);
@@ -302,11 +310,13 @@ class ContactSet {
  private:
   void build_rows(const ParticleStore& s, std::span<const ParticleType> types,
                   std::span<const Wall> wall_list, std::span<const IndexPair> candidates,
-                  const CandidateSource* source, double skin, Carry& carry, RowLayout layout);
+                  const CandidateSource* source, double skin, Carry& carry, RowLayout layout,
+                  std::vector<IndexPair>* owned = nullptr);
   RowLayout layout_ = RowLayout::Full;
   // The slot cursor: a step's scratch, not state (a copy starts from 0).
   struct SlotCursor {
-    std::atomic<std::uint32_t> v{0};
+    alignas(64) std::atomic<std::uint32_t> v{0};  // a cache line of its own
+    char pad[60];
     SlotCursor() = default;
     SlotCursor(const SlotCursor&) {}
     SlotCursor& operator=(const SlotCursor&) { return *this; }

@@ -285,6 +285,7 @@ void System::sphere_forces(bool kick) {
         const double dist2 = d.squaredNorm();
         if (dist2 >= rsum * rsum || dist2 == 0.0) {
           active[k] = 0;
+          if constexpr (Rolling) cs.pair_slot[k] = ContactSet::kNoSlot;
           continue;
         }
         const double dist = std::sqrt(dist2);

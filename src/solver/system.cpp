@@ -173,7 +173,7 @@ void System::rebuild() {
   const RowLayout layout = row_layout();
   if (layout == RowLayout::Lean) {
     grid_.find_pairs(store.x, radius_, skin_, candidates_);
-    contacts.rebuild(store, types, walls, candidates_, skin_, carry_, layout);
+    contacts.rebuild(store, types, walls, std::move(candidates_), skin_, carry_, layout);
   } else {
     // The candidates block of cells by block of cells, in the order of find_pairs'
     // list: 30 per cross, a list of 240 B per cross never held.
@@ -528,6 +528,7 @@ void System::generic_contacts(NarrowStats& st) {
       const CrustContact& c = cc[k - k0];
       if (c.status != ContactStatus::Contact) {
         cs.pair_active[k] = 0;
+        cs.pair_slot[k] = ContactSet::kNoSlot;
         continue;
       }
       const std::uint32_t slot = cs.next_output_slot(slot_next, slot_end);

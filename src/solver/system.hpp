@@ -122,7 +122,7 @@ class System {
   std::vector<double> pp_reff_;           // reduced radius R_ij of (A5) per piece-type pair
   std::vector<double> radius_;            // bounding radius per storage index
   std::vector<std::uint32_t> perm_;
-  std::vector<IndexPair> candidates_;  // the lean layout's (the others stream them)
+  std::vector<IndexPair> candidates_;  // the lean layout's, during a rebuild (the others stream them)
   ContactSet::Carry carry_;            // only during a rebuild
   CellGrid grid_;
   double skin_ = 0.0;
