@@ -112,11 +112,14 @@ void release(V& v) {
 }  // namespace
 
 void ContactSet::release_outputs() {
-  if (layout_ == RowLayout::Lean) return;
+  release(inc);
+  if (layout_ == RowLayout::Lean) {
+    release(sphere_out);
+    return;
+  }
   release(pair_out);
   release(pair_slot);
   release(wall_out);
-  release(inc);
 }
 
 void ContactSet::release_rows() {
@@ -134,7 +137,6 @@ void ContactSet::release_rows() {
   release(wall_hist);
   release(wall_active);
   release(wall_out);
-  release(inc);
 }
 
 void ContactSet::reset_output_slots(int threads) {
@@ -396,7 +398,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   // (32 MB: a Vec3 per particle at 10^6, the carry's index) were on the heap, whose
   // free chunks stay resident until trimmed (measured at 10^6 crosses: ~85 B per cross
   // that the outputs and poses allocated next would have come on top of).
-  if (!lean) malloc_trim(0);
+  malloc_trim(0);
 #endif
   wall_out.resize(walls.size());
 

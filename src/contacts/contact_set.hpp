@@ -205,9 +205,10 @@ class ContactSet {
 
   // The snapshot a rebuild carries over (call before the store is re-sorted).
   void collect_carry(const ParticleStore& s, Carry& out) const;
-  // Frees the outputs and the transposed list of the full and piece layouts (the next
-  // force evaluation rewrites them): call before collect_carry, so that the carry is
-  // not allocated while they are alive (~550 B per cross).
+  // Frees the outputs and the transposed list (the next rebuild and force evaluation
+  // rewrite them; the lean layout's wall outputs are kept): call before collect_carry,
+  // so that the carry is not allocated while they are alive (~550 B per cross, ~225 B
+  // per sphere).
   void release_outputs();
   // Frees the rows of the full and piece layouts (every array but the lean layout's,
   // whose capacity the next rebuild reuses): once collect_carry has taken what they
