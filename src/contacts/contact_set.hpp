@@ -44,12 +44,12 @@ static_assert(sizeof(WallContact) == 8);
 
 // History of a piece pair without rolling friction (the piece layout of the pair rows,
 // e.g. crosses): ContactHistory with the patch's twisting spring as a scalar. A patch
-// stores its twist spring along its normal (m_k = m_spring n) and reads it back one
-// step later as m_k . n_prev, with n_prev that same n; whether a row's contacts are
-// patches is fixed by its pieces' kinds (two boxes, or a box and a wall), so a row
-// stores the twist only at steps where n_prev becomes n. The scalar kept is that
-// product, m_k . n_prev, formed when m_k is (the same operations, so the same bits
-// as the Vec3): 56 B, not 72.
+// stores its twist spring along its normal (m_k = m_spring n) and reads it back at its
+// next step as m_k . n_prev, n_prev being that same n: whether a row's contacts are
+// patches is fixed by its pieces' kinds (two boxes, or a box and a wall), so the step
+// before a read was a patch step of that row (or the contact is new, m_k zero). The
+// scalar kept is m_k . n_prev, formed where m_k was (the same operations, so the same
+// bits as the Vec3): 56 B, not 72.
 struct PieceHistory {
   Vec3 delta_t = Vec3::Zero();  // as ContactHistory::delta_t
   Vec3 n_prev = Vec3::Zero();   // as ContactHistory::n_prev
@@ -88,7 +88,7 @@ struct PieceCarry {
 static_assert(sizeof(PieceCarry) == 72);
 
 // The carry of a touching sphere pair in the lean layout (pieces 0, no simplex, no
-// rolling slot): 56 B where a KeyedHistory takes 96.
+// rolling slot): 56 B where a KeyedHistory takes 104.
 struct SphereCarry {
   std::uint32_t id_a, id_b;
   TangentialHistory h;
@@ -157,10 +157,11 @@ class ContactSet {
   std::vector<PieceHistory> piece_hist;
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   // The outputs of the touching rows of the full and piece layouts: row k's is
-  // pair_out[pair_slot[k]]; pair_slot[k] is kNoSlot exactly when !pair_active[k]. The force loop hands out
-  // the slots of a step from the front (next_output_slot: ~45 % of a cross's rows
-  // touch), so the pages past them are never written and never resident: pair_out is
-  // sized for every row plus a block per thread, as address space (DefaultInitAllocator).
+  // pair_out[pair_slot[k]]; pair_slot[k] is kNoSlot exactly when !pair_active[k]. The
+  // force loop hands out the slots of a step from the front (next_output_slot: ~43 %
+  // of a cross's rows touch), so the pages past them are never written and never
+  // resident: pair_out is sized for every row plus a block per thread, as address
+  // space (DefaultInitAllocator).
   std::vector<ContactOutput, DefaultInitAllocator<ContactOutput>> pair_out;
   std::vector<std::uint32_t> pair_slot;
   std::vector<TangentialHistory> sphere_hist;
