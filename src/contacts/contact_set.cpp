@@ -140,13 +140,14 @@ void ContactSet::release_rows() {
 }
 
 void ContactSet::reset_output_slots(int threads) {
-  slot_cursor_.v.store(0, std::memory_order_relaxed);
-  const std::size_t need = pairs.size() + static_cast<std::size_t>(kSlotBlock) * std::max(threads, 1);
+  slot_cursor_.v.store(kZeroSlot + 1, std::memory_order_relaxed);
+  const std::size_t need = pairs.size() + 1 + static_cast<std::size_t>(kSlotBlock) * std::max(threads, 1);
   if (pair_out.size() < need) {
     // Freed first: growing in place would copy (and so write) every row.
     decltype(pair_out)().swap(pair_out);
     pair_out.resize(need);
   }
+  pair_out[kZeroSlot] = ContactOutput{Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 }
 
 void ContactSet::rebuild(const ParticleStore& s, std::span<const ParticleType> types,
@@ -434,10 +435,10 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   if (!lean) {
     // Output slots, after the carry is gone: the touching rows' first, zero until the
     // next force evaluation (which hands them out again), and room for its blocks.
-    pair_slot.assign(np, kNoSlot);
+    pair_slot.assign(np, kZeroSlot);
     decltype(pair_out)().swap(pair_out);
     reset_output_slots(omp_get_max_threads());
-    std::uint32_t next = 0;
+    std::uint32_t next = kZeroSlot + 1;
     for (std::size_t k = 0; k < np; ++k)
       if (pair_active[k]) {
         pair_slot[k] = next;

@@ -157,8 +157,9 @@ class ContactSet {
   std::vector<PieceHistory> piece_hist;
   std::vector<std::uint8_t> pair_active;  // touching at the last force evaluation
   // The outputs of the touching rows of the full and piece layouts: row k's is
-  // pair_out[pair_slot[k]]; pair_slot[k] is kNoSlot exactly when !pair_active[k]. The
-  // force loop hands out the slots of a step from the front (next_output_slot: ~43 %
+  // pair_out[pair_slot[k]]; pair_slot[k] is kZeroSlot, a row of zeros, exactly when
+  // !pair_active[k]. The force loop hands out the slots of a step from the front
+  // (next_output_slot: ~43 %
   // of a cross's rows touch), so the pages past them are never written and never
   // resident: pair_out is sized for every row plus a block per thread, as address
   // space (DefaultInitAllocator).
@@ -268,10 +269,10 @@ class ContactSet {
   void add_pair_outputs(std::size_t i, Vec3& f, Vec3& t) const {
     for (std::uint32_t r = inc_start[i]; r < inc_start[i + 1]; ++r) {
       const std::uint32_t code = inc[r];
-      // One load tells both whether the row touches and where its output is.
-      const std::uint32_t slot = pair_slot[code >> 1];
-      if (slot == kNoSlot) continue;
-      const ContactOutput& o = pair_out[slot];
+      // Without a branch on touching (a coin toss per row, mispredicted half the time):
+      // a row not touching reads the zero row, and adding +0 leaves every sum as it
+      // is (a sum that starts at +0 never becomes -0), so the same bits.
+      const ContactOutput& o = pair_out[pair_slot[code >> 1]];
       if (code & 1u) {
         f -= o.f;
         t += o.tb;
@@ -294,9 +295,10 @@ class ContactSet {
   // (touching rows + kSlotBlock x threads) rows of pair_out. The slots' order depends
   // on the threads' timing; what is in them, and the gather's order, do not.
   static constexpr std::uint32_t kSlotBlock = 256;
-  static constexpr std::uint32_t kNoSlot = ~0u;  // pair_slot of a row not touching
-  // Before a step's force loop on `threads` threads: the cursor back to 0, pair_out
-  // sized for the worst case (the identity slots of the full layout's sphere loop fit).
+  static constexpr std::uint32_t kZeroSlot = 0;  // pair_slot of a row not touching
+  // Before a step's force loop on `threads` threads: the cursor back to the first slot
+  // after the zero row, pair_out sized for the worst case (the full layout's sphere
+  // loop, slot k + 1 for row k, fits).
   void reset_output_slots(int threads);
   // A slot from the thread's block [next, end), a new block when it is used up.
   std::uint32_t next_output_slot(std::uint32_t& next, std::uint32_t& end) {

@@ -285,7 +285,7 @@ void System::sphere_forces(bool kick) {
         const double dist2 = d.squaredNorm();
         if (dist2 >= rsum * rsum || dist2 == 0.0) {
           active[k] = 0;
-          if constexpr (Rolling) cs.pair_slot[k] = ContactSet::kNoSlot;
+          if constexpr (Rolling) cs.pair_slot[k] = ContactSet::kZeroSlot;
           continue;
         }
         const double dist = std::sqrt(dist2);
@@ -308,8 +308,8 @@ void System::sphere_forces(bool kick) {
             contact_force<Memory, Rolling>(pp[ci], nrm, delta, v_rel, w_rel, pp_reff[ci], dt, h);
         const Vec3 nxf = nrm.cross(fo.force);
         if constexpr (Rolling) {
-          cs.pair_slot[k] = static_cast<std::uint32_t>(k);  // one slot per row here
-          ContactOutput& out = cs.pair_out[k];
+          cs.pair_slot[k] = static_cast<std::uint32_t>(k + 1);  // one slot per row here
+          ContactOutput& out = cs.pair_out[k + 1];
           out.f = fo.force;
           out.ta = fo.torque - sa * nxf;
           out.tb = -sb * nxf - fo.torque;

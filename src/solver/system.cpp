@@ -528,7 +528,7 @@ void System::generic_contacts(NarrowStats& st) {
       const CrustContact& c = cc[k - k0];
       if (c.status != ContactStatus::Contact) {
         cs.pair_active[k] = 0;
-        cs.pair_slot[k] = ContactSet::kNoSlot;
+        cs.pair_slot[k] = ContactSet::kZeroSlot;
         continue;
       }
       const std::uint32_t slot = cs.next_output_slot(slot_next, slot_end);
