@@ -237,6 +237,22 @@ TEST(CellGrid, FarStrayParticleDoesNotExplodeTheCellCount) {
 
 // The pair list is the same, in the same order, for 1 and 2 threads (per-thread
 // buffers concatenated in thread order over contiguous blocks of cells).
+// The packing sorted by the grid's cells (what System does before find_pairs).
+struct Sorted {
+  std::vector<Vec3> x;
+  std::vector<double> r;
+};
+Sorted sort_into(CellGrid& grid, const Packing& p, double margin) {
+  std::vector<std::uint32_t> perm;
+  grid.sort(p.x, 2.0 * p.r_max + margin, perm);
+  Sorted s{std::vector<Vec3>(p.x.size()), std::vector<double>(p.x.size())};
+  for (std::size_t k = 0; k < s.x.size(); ++k) {
+    s.x[k] = p.x[perm[k]];
+    s.r[k] = p.r[perm[k]];
+  }
+  return s;
+}
+
 TEST(CellGrid, SamePairListForOneAndTwoThreads) {
   const Packing p = clustered_packing(5000, kR0, 4);
   const double margin = 0.2 * kR0;
@@ -245,16 +261,9 @@ TEST(CellGrid, SamePairListForOneAndTwoThreads) {
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
     CellGrid grid;
-    std::vector<std::uint32_t> perm;
-    grid.sort(p.x, 2.0 * p.r_max + margin, perm);
-    std::vector<Vec3> xs(p.x.size());
-    std::vector<double> rs(p.x.size());
-    for (std::size_t k = 0; k < xs.size(); ++k) {
-      xs[k] = p.x[perm[k]];
-      rs[k] = p.r[perm[k]];
-    }
+    const Sorted s = sort_into(grid, p, margin);
     lists.emplace_back();
-    grid.find_pairs(xs, rs, margin, lists.back());
+    grid.find_pairs(s.x, s.r, margin, lists.back());
   }
   omp_set_num_threads(saved);
   EXPECT_GT(lists[0].size(), 0u);
@@ -267,14 +276,9 @@ TEST(CellGrid, BlocksOfCellsConcatenateToTheList) {
   const Packing p = clustered_packing(5000, kR0, 4);
   const double margin = 0.2 * kR0;
   CellGrid grid;
-  std::vector<std::uint32_t> perm;
-  grid.sort(p.x, 2.0 * p.r_max + margin, perm);
-  std::vector<Vec3> xs(p.x.size());
-  std::vector<double> rs(p.x.size());
-  for (std::size_t k = 0; k < xs.size(); ++k) {
-    xs[k] = p.x[perm[k]];
-    rs[k] = p.r[perm[k]];
-  }
+  const Sorted sorted = sort_into(grid, p, margin);
+  const std::vector<Vec3>& xs = sorted.x;
+  const std::vector<double>& rs = sorted.r;
   std::vector<IndexPair> whole, streamed, block;
   grid.find_pairs(xs, rs, margin, whole);
   for (std::size_t c = 0; c < grid.cell_count(); c += 37) {
