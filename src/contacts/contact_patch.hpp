@@ -443,6 +443,30 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope, cons
   return l;
 }
 
+// The line bed of an incident face given as pieces inc[0, n_pieces) (a split face's
+// strips, or the whole face) over the reference rectangles r < n_ref (lo, up: (u, v)
+// corners; a plane: bounded = false). Its length is taken over `whole`, the whole
+// incident face, on the whole reference rectangle `wlo`-`wup`, as the bed's area is
+// (the same as the pieces' unless a face is split).
+inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
+                                  const std::array<std::array<Vec3, 4>, 3>& inc, int n_pieces,
+                                  const double (*lo)[2], const double (*up)[2], int n_ref,
+                                  bool bounded, const std::array<Vec3, 4>& whole,
+                                  const double wlo[2], const double wup[2], bool split,
+                                  double reach, double crust_ref, double crust_inc) {
+  LineSums ls, lw;
+  patch_detail::PVert ea, eb;
+  for (int i = 0; i < n_pieces; ++i) {
+    deepest_edge(o, eu, ev, e, inc[i], ea, eb);
+    for (int r = 0; r < n_ref; ++r)
+      line_add(ea, eb, lo[r][0], up[r][0], lo[r][1], up[r][1], bounded, reach, ls);
+  }
+  const double slope = deepest_edge(o, eu, ev, e, whole, ea, eb);
+  if (split) line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw);
+  else lw = ls;
+  return line_part(ls, lw.len, slope, o, eu, ev, e, reach, crust_ref, crust_inc);
+}
+
 // Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
 // overlap: the bed's mean with the weight wd = w_face bed_weight(s_faces), the line
 // bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point: the
@@ -567,10 +591,11 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   // the union's bed, the shared band once.
   double area_norm = 0.0;
   bool whole_touches = false;
-  if (ref_split || inc_split) {
+  const bool split = ref_split || inc_split;
+  std::array<Vec3, 4> whole = inc[0];  // the whole incident face
+  if (split) {
     Vec3 n_whole;
-    const std::array<Vec3, 4> whole =
-        ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
+    whole = ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
     PatchSums ws;
     face_patch_add(o, eu, ev, e, -h[u], h[u], -h[v], h[v], true, whole, reach, false, false, ws);
     area_norm = ws.area;
@@ -586,25 +611,9 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   // The line bed of the incident face's deepest edge, where the bed does not take all.
   LinePart line;
   if (w_face - wd > 0.0) {
-    LineSums ls, lw;
-    patch_detail::PVert ea, eb;
-    for (int i = 0; i < n_pieces; ++i) {
-      deepest_edge(o, eu, ev, e, inc[i], ea, eb);
-      for (int r = 0; r < n_ref; ++r)
-        line_add(ea, eb, rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, reach, ls);
-    }
-    double slope;
-    if (ref_split || inc_split) {
-      Vec3 n_whole;
-      const std::array<Vec3, 4> whole =
-          ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
-      slope = deepest_edge(o, eu, ev, e, whole, ea, eb);
-      line_add(ea, eb, -h[u], h[u], -h[v], h[v], true, reach, lw);
-    } else {
-      slope = deepest_edge(o, eu, ev, e, inc[0], ea, eb);
-      lw = ls;
-    }
-    line = line_part(ls, lw.len, slope, o, eu, ev, e, reach, ref_b ? rb : ra, ref_b ? ra : rb);
+    const double wlo[2] = {-h[u], -h[v]}, wup[2] = {h[u], h[v]};
+    line = incident_line_bed(o, eu, ev, e, inc, n_pieces, rlo, rup, n_ref, true, whole, wlo, wup,
+                             split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
   apply_patch(g, line, w_face, w_face, s_faces, c);
 }
@@ -634,9 +643,10 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
     face_patch_add(o, eu, ev, nrm, 0.0, 0.0, 0.0, 0.0, false, inc[i], r, need_area, need_p, sums);
   double area_norm = 0.0;  // as in box_box_patch
   bool whole_touches = false;
+  std::array<Vec3, 4> whole = inc[0];  // the whole incident face
   if (inc_split) {
     Vec3 n_whole;
-    const std::array<Vec3, 4> whole = incident_face(h, x, nrm, n_whole);
+    whole = incident_face(h, x, nrm, n_whole);
     PatchSums ws;
     face_patch_add(o, eu, ev, nrm, 0.0, 0.0, 0.0, 0.0, false, whole, r, false, false, ws);
     area_norm = ws.area;
@@ -651,22 +661,9 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   // bed does not take goes to the line bed or the deepest point.
   LinePart line;
   if (wd < 1.0) {
-    LineSums ls, lw;
-    patch_detail::PVert ea, eb;
-    for (int i = 0; i < n_pieces; ++i) {
-      deepest_edge(o, eu, ev, nrm, inc[i], ea, eb);
-      line_add(ea, eb, 0.0, 0.0, 0.0, 0.0, false, r, ls);
-    }
-    double slope;
-    if (inc_split) {
-      Vec3 n_whole;
-      slope = deepest_edge(o, eu, ev, nrm, incident_face(h, x, nrm, n_whole), ea, eb);
-      line_add(ea, eb, 0.0, 0.0, 0.0, 0.0, false, r, lw);
-    } else {
-      slope = deepest_edge(o, eu, ev, nrm, inc[0], ea, eb);
-      lw = ls;
-    }
-    line = line_part(ls, lw.len, slope, o, eu, ev, nrm, r, 0.0, r);
+    const double none[1][2] = {{0.0, 0.0}};
+    line = incident_line_bed(o, eu, ev, nrm, inc, n_pieces, none, none, 1, false, whole, none[0],
+                             none[0], inc_split, r, 0.0, r);
   }
   apply_patch(g, line, 1.0, w_face, s_faces, c);
 }

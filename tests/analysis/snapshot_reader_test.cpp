@@ -95,7 +95,9 @@ TEST(SnapshotReader, RoundTripThroughTheWriter) {
   for (const FrameContact& e : f.contacts) {
     walls += e.is_wall();
     EXPECT_LT(e.id_a, f.size());
-    if (!e.is_wall()) EXPECT_LT(e.id_b, f.size());
+    if (!e.is_wall()) {
+      EXPECT_LT(e.id_b, f.size());
+    }
     EXPECT_NEAR(e.fn, e.force.dot(e.normal), 1e-9 * (1 + e.force.norm()));
   }
   EXPECT_GT(walls, 0u);  // the bottom layer has reached the floor

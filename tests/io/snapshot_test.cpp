@@ -195,7 +195,9 @@ TEST(Snapshot, RoundTripInIdOrder) {
   f.read<double>("contacts/ft", {m, 3});
   for (std::size_t k = 0; k < m; ++k) {
     EXPECT_EQ(wall[k] < 0, k < d.contacts);
-    if (wall[k] < 0) EXPECT_LT(ia[k], ib[k]);
+    if (wall[k] < 0) {
+      EXPECT_LT(ia[k], ib[k]);
+    }
     const double dot = force[3 * k] * normal[3 * k] + force[3 * k + 1] * normal[3 * k + 1] +
                        force[3 * k + 2] * normal[3 * k + 2];
     EXPECT_NEAR(fn[k], dot, 1e-15);
