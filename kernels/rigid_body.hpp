@@ -58,30 +58,62 @@ inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
   q = Quat(ch * w - sh * v[k], nv.x(), nv.y(), nv.z());
 }
 
-// rotate_kick_drift of an isotropic body (a sphere), with its kick coefficient
-// kick_w = 0.5 dt / I computed by the caller (once per particle type, not per body).
-inline void rotate_kick_drift_isotropic(Quat& q, Vec3& omega, const Vec3& torque, double kick_w,
-                                        double dt) {
-  omega += kick_w * torque;
-  // Exact rotation by |omega| dt about omega. For the half angle h below 1e-3 (every
-  // DEM step: omega dt is tiny) the Taylor series to h^5 is exact to round-off
-  // (the next term is h^7/5040 < 2e-25) and saves the trigonometric calls.
-  const double w2 = omega.squaredNorm();
+// The drift of an isotropic body's orientation on plain components, for T = double or
+// a GCC vector of doubles (the sphere kick-drift, sphere_forces.cpp, runs it on eight
+// bodies at once; one formula, so both give the same bits). With the half angle
+// h = |omega| dt / 2 below 1e-3 (h2 = h^2 < 1e-6: every DEM step, omega dt is tiny) the
+// Taylor series to h^5 is exact to round-off (the next term is h^7/5040 < 2e-25) and
+// saves the trigonometric calls; cos_h = cos(h), s = sin(h) / |omega|.
+template <class T>
+inline void isotropic_series(const T& h2, double half_dt, T& cos_h, T& s) {
+  cos_h = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 / 720.0));
+  s = half_dt * (1.0 - h2 * (1.0 / 6.0 - h2 / 120.0));
+}
+// q <- (cos_h, s omega) q, the exact rotation by |omega| dt about omega, then one Newton
+// step towards |q| = 1 instead of a square root and a division: q is a product of unit
+// quaternions, off by round-off only, and the step squares that error.
+template <class T>
+inline void isotropic_rotate(T& qx, T& qy, T& qz, T& qw, const T& wx, const T& wy, const T& wz,
+                             const T& cos_h, const T& s) {
+  const T ax = wx * s, ay = wy * s, az = wz * s;
+  const T nw = cos_h * qw - ((ax * qx + ay * qy) + az * qz);
+  const T nx = (cos_h * qx + qw * ax) + (ay * qz - az * qy);
+  const T ny = (cos_h * qy + qw * ay) + (az * qx - ax * qz);
+  const T nz = (cos_h * qz + qw * az) + (ax * qy - ay * qx);
+  const T g = 1.5 - 0.5 * (((nx * nx + ny * ny) + nz * nz) + nw * nw);
+  qx = nx * g;
+  qy = ny * g;
+  qz = nz * g;
+  qw = nw * g;
+}
+template <class T>
+inline T squared_norm(const T& x, const T& y, const T& z) {
+  return (x * x + y * y) + z * z;
+}
+
+// The free drift of an isotropic body over dt (omega already kicked).
+inline void rotate_drift_isotropic(Quat& q, const Vec3& omega, double dt) {
+  const double w2 = squared_norm(omega.x(), omega.y(), omega.z());
   const double h2 = 0.25 * dt * dt * w2;
-  double c, s_over_w;  // cos(h), sin(h) / |omega|
+  double c, s_over_w;
   if (h2 < 1e-6) {
-    c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 / 720.0));
-    s_over_w = 0.5 * dt * (1.0 - h2 * (1.0 / 6.0 - h2 / 120.0));
+    isotropic_series(h2, 0.5 * dt, c, s_over_w);
   } else {
     const double w = std::sqrt(w2), h = 0.5 * w * dt;
     c = std::cos(h);
     s_over_w = std::sin(h) / w;
   }
-  const Vec3 axis = omega * s_over_w;
-  q = Quat(c, axis.x(), axis.y(), axis.z()) * q;
-  // One Newton step towards |q| = 1 instead of a square root and a division: q is
-  // a product of unit quaternions, off by round-off only, and the step squares it.
-  q.coeffs() *= 1.5 - 0.5 * q.squaredNorm();
+  double qx = q.x(), qy = q.y(), qz = q.z(), qw = q.w();
+  isotropic_rotate(qx, qy, qz, qw, omega.x(), omega.y(), omega.z(), c, s_over_w);
+  q = Quat(qw, qx, qy, qz);
+}
+
+// rotate_kick_drift of an isotropic body (a sphere), with its kick coefficient
+// kick_w = 0.5 dt / I computed by the caller (once per particle type, not per body).
+inline void rotate_kick_drift_isotropic(Quat& q, Vec3& omega, const Vec3& torque, double kick_w,
+                                        double dt) {
+  omega += kick_w * torque;
+  rotate_drift_isotropic(q, omega, dt);
 }
 
 // Half kick of the angular momentum by the world torque, then the free-rotor

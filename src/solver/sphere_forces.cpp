@@ -14,12 +14,17 @@
 // masked builtins (_mm512_undefined_pd, GCC bug 105593): a false positive.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// The eight-double vectors (V8) of the kick-drift are passed between inline functions
+// of this file only; without AVX-512 GCC warns that their ABI differs: no call crosses
+// a translation unit.
+#pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 #include <immintrin.h>
 #include <omp.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <type_traits>
 
 #include "kernels/contact_law.hpp"
@@ -420,20 +425,157 @@ void System::sphere_forces(bool kick) {
   }
 }
 
+namespace {
+
+// Eight bodies' doubles in one GCC vector (two AVX2 or one AVX-512 register; GCC lowers
+// it to whatever the build's ISA has). The kick-drift below runs on eight spheres at a
+// time: the translation element-wise on the stored x, y, z triplets, the rotor on
+// components transposed out of them.
+using V8 = double __attribute__((vector_size(64)));
+
+inline V8 load8(const double* p) {
+  V8 r;
+  std::memcpy(&r, p, sizeof r);
+  return r;
+}
+inline void store8(double* p, const V8& a) { std::memcpy(p, &a, sizeof a); }
+
+// Eight Vec3 stored as 24 doubles (a, b, c) -> the x, y and z of the eight.
+inline void split3(const V8& a, const V8& b, const V8& c, V8& x, V8& y, V8& z) {
+  const V8 tx = __builtin_shufflevector(a, b, 0, 3, 6, 9, 12, 15, 0, 0);
+  const V8 ty = __builtin_shufflevector(a, b, 1, 4, 7, 10, 13, 0, 0, 0);
+  const V8 tz = __builtin_shufflevector(a, b, 2, 5, 8, 11, 14, 0, 0, 0);
+  x = __builtin_shufflevector(tx, c, 0, 1, 2, 3, 4, 5, 10, 13);
+  y = __builtin_shufflevector(ty, c, 0, 1, 2, 3, 4, 8, 11, 14);
+  z = __builtin_shufflevector(tz, c, 0, 1, 2, 3, 4, 9, 12, 15);
+}
+// Eight quaternions stored as 32 doubles (x y z w each) <-> their four components.
+inline void split4(const V8* q, V8& x, V8& y, V8& z, V8& w) {
+  const V8 xy01 = __builtin_shufflevector(q[0], q[1], 0, 4, 8, 12, 1, 5, 9, 13);
+  const V8 xy23 = __builtin_shufflevector(q[2], q[3], 0, 4, 8, 12, 1, 5, 9, 13);
+  const V8 zw01 = __builtin_shufflevector(q[0], q[1], 2, 6, 10, 14, 3, 7, 11, 15);
+  const V8 zw23 = __builtin_shufflevector(q[2], q[3], 2, 6, 10, 14, 3, 7, 11, 15);
+  x = __builtin_shufflevector(xy01, xy23, 0, 1, 2, 3, 8, 9, 10, 11);
+  y = __builtin_shufflevector(xy01, xy23, 4, 5, 6, 7, 12, 13, 14, 15);
+  z = __builtin_shufflevector(zw01, zw23, 0, 1, 2, 3, 8, 9, 10, 11);
+  w = __builtin_shufflevector(zw01, zw23, 4, 5, 6, 7, 12, 13, 14, 15);
+}
+inline void join4(const V8& x, const V8& y, const V8& z, const V8& w, V8* q) {
+  const V8 xz_lo = __builtin_shufflevector(x, z, 0, 8, 1, 9, 2, 10, 3, 11);  // x0 z0 x1 z1 ..
+  const V8 xz_hi = __builtin_shufflevector(x, z, 4, 12, 5, 13, 6, 14, 7, 15);
+  const V8 yw_lo = __builtin_shufflevector(y, w, 0, 8, 1, 9, 2, 10, 3, 11);
+  const V8 yw_hi = __builtin_shufflevector(y, w, 4, 12, 5, 13, 6, 14, 7, 15);
+  q[0] = __builtin_shufflevector(xz_lo, yw_lo, 0, 8, 1, 9, 2, 10, 3, 11);
+  q[1] = __builtin_shufflevector(xz_lo, yw_lo, 4, 12, 5, 13, 6, 14, 7, 15);
+  q[2] = __builtin_shufflevector(xz_hi, yw_hi, 0, 8, 1, 9, 2, 10, 3, 11);
+  q[3] = __builtin_shufflevector(xz_hi, yw_hi, 4, 12, 5, 13, 6, 14, 7, 15);
+}
+// Per-body coefficients c0..c7 -> their pattern over the 24 doubles of eight Vec3.
+inline void spread3(const V8& c, V8& a, V8& b, V8& d) {
+  a = __builtin_shufflevector(c, c, 0, 0, 0, 1, 1, 1, 2, 2);
+  b = __builtin_shufflevector(c, c, 2, 3, 3, 3, 4, 4, 4, 5);
+  d = __builtin_shufflevector(c, c, 5, 5, 6, 6, 6, 7, 7, 7);
+}
+
+}  // namespace
+
+// The first half step of a spheres-only system: v += dt/2 f/m, x += dt v, the half kick
+// of omega and the exact drift of q (kernels/rigid_body.hpp), and the largest squared
+// displacement since the last rebuild. Eight spheres at a time where all types are
+// isotropic; the scalar loop (the same formulas, in the same order: the same bits)
+// takes the tail, and any body whose rotor needs the trigonometric branch.
 double System::sphere_kick_drift() {
   const double dt = params.dt;
   const std::size_t n = store.size();
   const KickCoeffs* kc = kick_coeffs();
-  double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kMinParallel)
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint16_t ty = store.type[i];
-    kick_drift(store.x[i], store.v[i], store.f[i], kc[ty].inv_m, dt);
-    if (kc[ty].isotropic)
-      rotate_kick_drift_isotropic(store.q[i], store.w[i], store.t[i], kc[ty].kick_w, dt);
+  const std::size_t nt = types.size();
+  bool isotropic = true;
+  kick_v_.resize(nt);
+  for (std::size_t k = 0; k < nt; ++k) {
+    isotropic = isotropic && kc[k].isotropic;
+    kick_v_[k] = 0.5 * dt * kc[k].inv_m;  // kick_drift's coefficient, the same bits
+  }
+  const double* kv = kick_v_.data();
+  const std::uint16_t* type = store.type.data();
+  double* xs = store.x.data()->data();
+  double* vs = store.v.data()->data();
+  double* ws = store.w.data()->data();
+  const double* fs = store.f.data()->data();
+  const double* ts = store.t.data()->data();
+  const double* xr = store.x_ref.data()->data();
+  double* qs = store.q.data()->coeffs().data();
+  static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Quat) == 4 * sizeof(double));
+  const double hdt2 = 0.25 * dt * dt, half_dt = 0.5 * dt;
+
+  auto scalar = [&](std::size_t i) {
+    const KickCoeffs& c = kc[type[i]];
+    kick_drift(store.x[i], store.v[i], store.f[i], c.inv_m, dt);
+    if (c.isotropic)
+      rotate_kick_drift_isotropic(store.q[i], store.w[i], store.t[i], c.kick_w, dt);
     else
-      rotate_kick_drift(store.q[i], store.w[i], store.t[i], types[ty].inertia, dt, false);
-    max_d2 = std::max(max_d2, (store.x[i] - store.x_ref[i]).squaredNorm());
+      rotate_kick_drift(store.q[i], store.w[i], store.t[i], types[type[i]].inertia, dt, false);
+    const Vec3 d = store.x[i] - store.x_ref[i];
+    return squared_norm(d.x(), d.y(), d.z());
+  };
+
+  const std::size_t nb = isotropic ? n / 8 : 0;  // blocks of eight
+  double max_d2 = 0.0;
+#pragma omp parallel reduction(max : max_d2) if (n >= kMinParallel)
+  {
+    V8 vmax = {};
+#pragma omp for schedule(static) nowait
+    for (std::size_t b = 0; b < nb; ++b) {
+      const std::size_t i = 8 * b, o = 24 * b;
+      alignas(64) double cv[8], cw[8];
+      for (int p = 0; p < 8; ++p) {
+        cv[p] = kv[type[i + p]];
+        cw[p] = kc[type[i + p]].kick_w;
+      }
+      V8 c0, c1, c2;
+      spread3(load8(cv), c0, c1, c2);
+      // Translation, element-wise: v += (dt/2 / m) f; x += dt v.
+      V8 v0 = load8(vs + o) + c0 * load8(fs + o);
+      V8 v1 = load8(vs + o + 8) + c1 * load8(fs + o + 8);
+      V8 v2 = load8(vs + o + 16) + c2 * load8(fs + o + 16);
+      const V8 x0 = load8(xs + o) + dt * v0;
+      const V8 x1 = load8(xs + o + 8) + dt * v1;
+      const V8 x2 = load8(xs + o + 16) + dt * v2;
+      store8(vs + o, v0); store8(vs + o + 8, v1); store8(vs + o + 16, v2);
+      store8(xs + o, x0); store8(xs + o + 8, x1); store8(xs + o + 16, x2);
+      {
+        V8 dx, dy, dz;
+        split3(x0 - load8(xr + o), x1 - load8(xr + o + 8), x2 - load8(xr + o + 16), dx, dy, dz);
+        const V8 d2 = squared_norm(dx, dy, dz);
+        vmax = d2 > vmax ? d2 : vmax;
+      }
+      // omega += (dt/2 / I) t, element-wise; then the rotor on components.
+      spread3(load8(cw), c0, c1, c2);
+      const V8 w0 = load8(ws + o) + c0 * load8(ts + o);
+      const V8 w1 = load8(ws + o + 8) + c1 * load8(ts + o + 8);
+      const V8 w2 = load8(ws + o + 16) + c2 * load8(ts + o + 16);
+      store8(ws + o, w0); store8(ws + o + 8, w1); store8(ws + o + 16, w2);
+      V8 wx, wy, wz;
+      split3(w0, w1, w2, wx, wy, wz);
+      const V8 h2 = hdt2 * squared_norm(wx, wy, wz);
+      bool series = true;
+      for (int p = 0; p < 8; ++p) series = series && h2[p] < 1e-6;
+      if (!series) {  // a fast spinner in the block: each body by the scalar drift
+        for (int p = 0; p < 8; ++p) rotate_drift_isotropic(store.q[i + p], store.w[i + p], dt);
+        continue;
+      }
+      V8 ch, s;
+      isotropic_series(h2, half_dt, ch, s);
+      double* qb = qs + 32 * b;
+      V8 q[4] = {load8(qb), load8(qb + 8), load8(qb + 16), load8(qb + 24)};
+      V8 qx, qy, qz, qw;
+      split4(q, qx, qy, qz, qw);
+      isotropic_rotate(qx, qy, qz, qw, wx, wy, wz, ch, s);
+      join4(qx, qy, qz, qw, q);
+      for (int k = 0; k < 4; ++k) store8(qb + 8 * k, q[k]);
+    }
+    for (int p = 0; p < 8; ++p) max_d2 = std::max(max_d2, vmax[p]);
+#pragma omp for schedule(static)
+    for (std::size_t i = 8 * nb; i < n; ++i) max_d2 = std::max(max_d2, scalar(i));
   }
   return max_d2;
 }

@@ -113,6 +113,7 @@ class System {
   };
   const KickCoeffs* kick_coeffs();
   std::vector<KickCoeffs> kick_;
+  std::vector<double> kick_v_;  // 0.5 dt / m per type (sphere_kick_drift)
   std::vector<ConvexPiece> plates_;       // walls as GJK shapes (rectangles)
   std::vector<std::uint32_t> piece_offset_;  // first piece pose of each particle (storage order)
   std::vector<Pose> piece_pose_;             // world pose of every piece, this step
