@@ -14,6 +14,7 @@
 // masked builtins (_mm512_undefined_pd, GCC bug 105593): a false positive.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 // The eight-double vectors (V8) of the kick-drift are passed between inline functions
 // of this file only; without AVX-512 GCC warns that their ABI differs: no call crosses
 // a translation unit.
@@ -93,12 +94,20 @@ struct SphereLanes {
   alignas(64) double in[NF][L];
   std::uint32_t row[L];
 
+  // Uniform: one particle type, so one radius and one set of coefficients, written into
+  // every lane once (uniform()) instead of per row.
+  template <bool Uniform>
   void load(int j, std::uint32_t k, const Vec3& d, double dist2, double ra, double rb,
             const Vec3& dv, const Vec3& wa, const Vec3& wb, const TangentialHistory& h,
             bool was_active, const ContactCoeffs& c) {
     row[j] = k;
     in[DX][j] = d.x(); in[DY][j] = d.y(); in[DZ][j] = d.z();
-    in[DIST2][j] = dist2; in[RA][j] = ra; in[RB][j] = rb;
+    in[DIST2][j] = dist2;
+    if constexpr (!Uniform) {
+      in[RA][j] = ra; in[RB][j] = rb;
+      in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
+      in[MU][j] = c.mu;
+    }
     in[VX][j] = dv.x(); in[VY][j] = dv.y(); in[VZ][j] = dv.z();
     in[WAX][j] = wa.x(); in[WAY][j] = wa.y(); in[WAZ][j] = wa.z();
     in[WBX][j] = wb.x(); in[WBY][j] = wb.y(); in[WBZ][j] = wb.z();
@@ -106,8 +115,13 @@ struct SphereLanes {
     in[HX][j] = h.delta_t.x(); in[HY][j] = h.delta_t.y(); in[HZ][j] = h.delta_t.z();
     in[PX][j] = h.n_prev.x(); in[PY][j] = h.n_prev.y(); in[PZ][j] = h.n_prev.z();
     in[FRESH][j] = was_active ? 0.0 : 1.0;
-    in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
-    in[MU][j] = c.mu;
+  }
+  void uniform(double r, const ContactCoeffs& c) {
+    for (int j = 0; j < L; ++j) {
+      in[RA][j] = r; in[RB][j] = r;
+      in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
+      in[MU][j] = c.mu;
+    }
   }
   void copy_lane(int j, int from) {
     for (int f = 0; f < NF; ++f) in[f][j] = in[f][from];
@@ -249,34 +263,50 @@ void System::sphere_forces(bool kick) {
       // lane runs the same instructions (a partial queue is padded with copies of its
       // first row), so a row's bits do not depend on its lane, its queue or the thread
       // count.
-      SphereLanes q;
-      int cnt = 0;
+      // One type (the usual case): the radius and the coefficients are the same for
+      // every row, written into the lanes once (7 of the 27 per-row stores fewer).
+      auto rows = [&](auto uniform) {
+        constexpr bool Uniform = decltype(uniform)::value;
+        SphereLanes q;
+        if constexpr (Uniform) q.uniform(n > 0 ? rad[0] : 0.0, pp[0]);
+        int cnt = 0;
 #pragma omp for schedule(static) nowait
-      for (std::size_t k = 0; k < np; ++k) {
-        const PairContact& pc = pairs[k];
-        const std::uint32_t a = pc.a, b = pc.b;
-        const double ra = rad[a], rb = rad[b];
-        const Vec3 d = x[a] - x[b];
-        const double rsum = ra + rb;
-        const double dist2 = d.squaredNorm();
-        // Without a branch on the test (42 % of the rows do not touch: a coin toss for
-        // the predictor): every row is written into the next lane, and only a touching
-        // one advances the queue.
-        const bool touching = (dist2 < rsum * rsum) & (dist2 != 0.0);
-        const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
-        q.load(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb, v[a] - v[b], w[a], w[b],
-               hist[k], active[k] != 0, pp[ci]);
-        active[k] = touching;
-        cnt += touching;
-        if (cnt == L) {
-          q.eval(dt, hist, cs.sphere_out.data(), L);
-          cnt = 0;
+        for (std::size_t k = 0; k < np; ++k) {
+          const PairContact& pc = pairs[k];
+          const std::uint32_t a = pc.a, b = pc.b;
+          double ra, rb;
+          if constexpr (Uniform) {
+            ra = rb = q.in[SphereLanes::RA][0];
+          } else {
+            ra = rad[a];
+            rb = rad[b];
+          }
+          const Vec3 d = x[a] - x[b];
+          const double rsum = ra + rb;
+          const double dist2 = d.squaredNorm();
+          // Without a branch on the test (42 % of the rows do not touch: a coin toss for
+          // the predictor): every row is written into the next lane, and only a touching
+          // one advances the queue.
+          const bool touching = (dist2 < rsum * rsum) & (dist2 != 0.0);
+          const std::size_t ci = Uniform ? 0 : static_cast<std::size_t>(type[a]) * nt + type[b];
+          q.template load<Uniform>(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb,
+                                   v[a] - v[b], w[a], w[b], hist[k], active[k] != 0, pp[ci]);
+          active[k] = touching;
+          cnt += touching;
+          if (cnt == L) {
+            q.eval(dt, hist, cs.sphere_out.data(), L);
+            cnt = 0;
+          }
         }
-      }
-      if (cnt > 0) {
-        for (int j = cnt; j < L; ++j) q.copy_lane(j, 0);
-        q.eval(dt, hist, cs.sphere_out.data(), cnt);
-      }
+        if (cnt > 0) {
+          for (int j = cnt; j < L; ++j) q.copy_lane(j, 0);
+          q.eval(dt, hist, cs.sphere_out.data(), cnt);
+        }
+      };
+      if (nt == 1)
+        rows(std::true_type{});
+      else
+        rows(std::false_type{});
     } else
 #endif
     {

@@ -1,3 +1,5 @@
+// The fast paths of a spheres-only system against the general ones, bit for bit.
+//
 // The first half step of a spheres-only system (System::sphere_kick_drift, eight
 // spheres at a time) against the scalar kernels of kernels/rigid_body.hpp, bit for bit:
 // blocks of eight, a tail of fewer, two types, and fast spinners whose rotor leaves the
@@ -10,7 +12,9 @@
 #include <random>
 
 #include "kernels/rigid_body.hpp"
+#include "solver/scenes.hpp"
 #include "solver/system.hpp"
+#include "support/state_by_id.hpp"
 #include "support/fp_exceptions.hpp"
 
 namespace tangle {
@@ -92,6 +96,35 @@ TEST(SphereKickDrift, IsotropicDriftIsTheExactRotation) {
     const Quat expect = Quat(Eigen::AngleAxisd(wdt, axis)) * q0;
     EXPECT_LT((q.coeffs() - expect.coeffs()).norm(), 4e-16) << "omega dt = " << wdt;
   }
+}
+
+// One particle type: the pair loop writes the radius and the coefficients into its
+// lanes once, not per row (sphere_forces.cpp). The same packing with every third sphere
+// given a second type identical to the first takes the per-row loads: the same bits.
+TEST(SphereForces, OneTypeFastPathMatchesPerRowCoefficients) {
+  System one;
+  PackingSpec p;
+  p.count = 400;
+  build_sphere_packing(one, p, false);
+  one.prepare();
+  for (int k = 0; k < 8000; ++k) one.step();  // into contact, with history
+  ASSERT_EQ(one.types.size(), 1u);
+  System two = one;
+  two.types.push_back(two.types[0]);
+  two.types[1].name = "twin";
+  for (std::size_t i = 0; i < two.store.size(); ++i)
+    if (two.store.id[i] % 3 == 0) two.store.type[i] = 1;
+  const std::vector<KeyedHistory> hist = two.history();
+  two.contacts = ContactSet{};
+  two.prepare(hist, /*forces_valid=*/true);
+  std::size_t touching = 0;
+  for (std::uint8_t a : one.contacts.pair_active) touching += a != 0;
+  ASSERT_GT(touching, 200u) << "too few contacts to fill the lanes";
+  for (int k = 0; k < 500; ++k) {
+    one.step();
+    two.step();
+  }
+  EXPECT_EQ(test::bit_differences(test::by_id(one), test::by_id(two)), 0u);
 }
 
 }  // namespace
