@@ -481,7 +481,14 @@ void System::generic_contacts(NarrowStats& st) {
     else return cs.piece_hist.data();
   }();
 
-#pragma omp for schedule(dynamic, 64) nowait
+  // Static, not dynamic: each thread then writes one contiguous range of rows (flags,
+  // slots, history) and reads the piece poses its own pose loop above wrote; the
+  // gather below reads the same ranges. With schedule(dynamic, 64) the threads' chunks
+  // interleaved and shared cache lines at every chunk boundary (measured, dense 10^4
+  // crosses: 2 threads 1668-1688 -> 1359-1384 ns per particle-step, 1 thread
+  // 2727-2736 -> 2539-2545 ns). A settled packing's groups cost alike along the
+  // cell order, so the static split stays balanced.
+#pragma omp for schedule(static) nowait
   for (std::size_t g = 0; g < ng; ++g) {
     const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
