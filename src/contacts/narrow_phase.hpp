@@ -244,8 +244,19 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     return c;
   }
   if (wall_proximity(w, x.position).distance >= p.radius) return c;
-  ++st.gjk;
-  const GjkResult g = gjk_distance(p.shape, x, plate, plate_pose);
+  // A box against the rectangle (a box core of zero thickness): the closed-form test
+  // first (box_distance.hpp; exact where it answers, tested against the oracle on
+  // plates). Measured in the demo's pile, the cold GJK of every floor and side contact
+  // was a fifth of the step.
+  GjkResult g;
+  int axis = -1;
+  if (p.kind == PieceKind::Box &&
+      box_face_distance(p.shape.core_half_extents, x, plate.core_half_extents, plate_pose, g, axis)) {
+    ++st.face;
+  } else {
+    ++st.gjk;
+    g = gjk_distance(p.shape, x, plate, plate_pose);
+  }
   c = crust_contact(g, p.shape.crust, 0.0);
   if (c.status == ContactStatus::CoresIntersect) {
     ++st.fallback;

@@ -6,4 +6,9 @@
 
 namespace tangle {
 inline constexpr std::size_t kMinParallel = 2048;
+// The same for the loops over particles glued from pieces (the cross), whose step costs
+// ~30 x a sphere's (a dozen piece pairs through the narrow phase, ~2.5 us per cross):
+// from 128 of them the work of a loop (~300 us) dwarfs a fork/join (3-13 us measured).
+// The demo's ~250 crosses were stepped on one thread below the sphere threshold.
+inline constexpr std::size_t kMinParallelBodies = 128;
 }

@@ -205,7 +205,7 @@ void System::step() {
   if (spheres_only()) {
     max_d2 = sphere_kick_drift();  // the same loop for spheres, inlined (sphere_forces.cpp)
   } else {
-#pragma omp parallel for schedule(static) reduction(max : max_disp, max_d2) if (n >= kMinParallel)
+#pragma omp parallel for schedule(static) reduction(max : max_disp, max_d2) if (n >= kMinParallelBodies)
     for (std::size_t i = 0; i < n; ++i) {
       const ParticleType& t = types[store.type[i]];
       kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
@@ -293,7 +293,7 @@ void System::compute_forces_impl(bool kick) {
   ContactSet& cs = contacts;
 
   NarrowStats stats_total;
-#pragma omp parallel if (n >= kMinParallel)
+#pragma omp parallel if (n >= kMinParallelBodies)
   {
     NarrowStats st;
     generic_contacts<Memory, Rolling>(st);
@@ -549,7 +549,7 @@ void System::generic_contacts(NarrowStats& st) {
   }
 
   const std::size_t n = store.size();
-#pragma omp for schedule(dynamic, 256)
+#pragma omp for schedule(dynamic, 32)
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t k0 = cs.wall_start[i], k1 = cs.wall_start[i + 1];
     if (k0 == k1) continue;

@@ -1361,5 +1361,70 @@ TEST(BoxFaceDistance, ExactWhereItAnswers) {
   EXPECT_GE(hinted, answered[0] + answered[1]);
 }
 
+// A wall rectangle (the box's floor, sides and gate) is a box core of zero thickness
+// (System's plates). The 15-axis witness holds for such a degenerate box too: the
+// proof needs convexity only, and its degenerate faces and edges can only make a
+// witness fail, never pass wrongly. Pairs: an arm at random orientations near a
+// 20 x 10 cm plate, and an arm lying nearly flat on it (tilts 1e-6 to 0.1 rad),
+// the floor contacts of a pile; against the feature oracle and GJK.
+TEST(BoxFaceDistance, ExactAgainstAWallRectangle) {
+  Rng rng(777);
+  const ConvexPiece arm = make_box(kSpacerHalf, kSpacerCrust);
+  const Vec3 h = arm.core_half_extents;
+  const Vec3 hp(0.0, 0.10, 0.05);
+  const ConvexPiece plate = make_box(hp, 0.0);
+  const double reach = kSpacerCrust;
+  int answered[2] = {0, 0}, separated[2] = {0, 0};
+  double worst_d = 0.0, worst_n = 0.0;
+  for (int family = 0; family < 2; ++family) {
+    for (int k = 0; k < 2000; ++k) {
+      const Pose pp{random_position(rng), random_rotation(rng)};
+      Mat3 ra = random_rotation(rng);
+      if (family == 1) {
+        // The arm's 2 mm axis (y) along the plate's normal (x), turned about it, tilted.
+        const double a = std::pow(10.0, uniform(rng, -6.0, -1.0));
+        const double phi = uniform(rng, 0.0, 2.0 * M_PI);
+        const Mat3 lie = (Mat3() << Vec3::UnitY(), Vec3::UnitX(), -Vec3::UnitZ()).finished();
+        ra = pp.rotation * Mat3(Eigen::AngleAxisd(uniform(rng, 0.0, 2.0 * M_PI), Vec3::UnitX())) *
+             Mat3(Eigen::AngleAxisd(a, Vec3(0.0, std::cos(phi), std::sin(phi)))) * lie;
+      }
+      // Above the plate (along its normal), over its face or near an edge of it.
+      const Vec3 over(0.0, uniform(rng, -0.12, 0.12), uniform(rng, -0.07, 0.07));
+      const Vec3 u = pp.rotation.col(0);
+      const Vec3 base = pp.position + pp.rotation * over;
+      auto core_distance = [&](double s) {
+        const Oracle o = box_box_oracle({Pose{base + s * u, ra}, h}, {pp, hp});
+        return o.intersecting ? 0.0 : o.distance;
+      };
+      const double target = target_distance(rng, reach);
+      const Pose pa{base + bisect(core_distance, target, 0.05) * u, ra};
+      const Oracle o = box_box_oracle({pa, h}, {pp, hp});
+      if (o.intersecting) continue;
+      ++separated[family];
+      GjkResult f;
+      if (!box_face_distance(h, pa, hp, pp, f)) continue;
+      ++answered[family];
+      const double ed = std::abs(f.distance - o.distance);
+      worst_d = std::max(worst_d, ed);
+      EXPECT_LE(ed, kDistTol) << "family " << family << " pair " << k;
+      if (o.distance > kMinNormalDist) {
+        const double en = angle_between(f.normal, o.normal);
+        worst_n = std::max(worst_n, en);
+        EXPECT_LE(en, kNormalTol) << "family " << family << " pair " << k;
+      }
+      EXPECT_LE((closest_in_box({pa, h}, f.point_a) - f.point_a).norm(), kOnCoreTol);
+      EXPECT_LE((closest_in_box({pp, hp}, f.point_b) - f.point_b).norm(), kOnCoreTol);
+      EXPECT_LE((f.point_a - f.point_b - f.distance * f.normal).norm(), kPointTol);
+      const GjkResult g = gjk_distance(arm, pa, plate, pp);
+      EXPECT_LE(std::abs(g.distance - f.distance), kDistTol) << "family " << family << " pair " << k;
+    }
+  }
+  std::printf("  box-rectangle: random %d of %d separated answered, lying %d of %d; "
+              "worst |d - oracle| %.2e m, normal %.2e rad\n",
+              answered[0], separated[0], answered[1], separated[1], worst_d, worst_n);
+  EXPECT_GT(answered[0], separated[0] / 2);
+  EXPECT_GT(answered[1], 9 * separated[1] / 10);
+}
+
 }  // namespace
 }  // namespace tangle
