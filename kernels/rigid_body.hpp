@@ -36,26 +36,31 @@ inline void cos_sin(double x, double& c, double& s) {
   }
 }
 
-// Rotation of q by the body-axis rotation angle phi about principal axis k, and
-// the matching counter-rotation of the body-frame angular momentum lb.
-inline void rotate_about_body_axis(Quat& q, Vec3& lb, int k, double phi) {
-  double c, s;
-  cos_sin(phi, c, s);
-  const int i = (k + 1) % 3, j = (k + 2) % 3;
+// Rotation of q by the body-axis rotation angle phi about principal axis K, and the
+// matching counter-rotation of the body-frame angular momentum lb. K is a template
+// parameter so that each of the five sub-rotations of a step compiles to its own
+// straight-line code (called out of line with a run-time axis, the five were 6 % of a
+// poured pile's step). cos and sin of phi come from those of phi / 2 by the double-angle
+// formulas: one series (or one cos/sin pair) per sub-rotation instead of two.
+template <int K>
+inline void rotate_about_body_axis(Quat& q, Vec3& lb, double phi) {
+  constexpr int i = (K + 1) % 3, j = (K + 2) % 3;
+  double ch, sh;
+  cos_sin(0.5 * phi, ch, sh);
+  const double c = (ch - sh) * (ch + sh), s = 2.0 * sh * ch;
   const double li = lb[i], lj = lb[j];
   // In the rotated body frame the fixed world vector L appears turned by -phi.
   lb[i] = c * li + s * lj;
   lb[j] = -s * li + c * lj;
-  double ch, sh;
-  cos_sin(0.5 * phi, ch, sh);
-  // q * (cos(phi/2) + sin(phi/2) e_k), written out: the right factor has one vector
+  // q * (cos(phi/2) + sin(phi/2) e_K), written out: the right factor has one vector
   // component, so the product needs 8 multiplications, not 16.
   const double w = q.w();
   const Vec3 v = q.vec();
-  Vec3 e = Vec3::Zero();
-  e[k] = sh;
-  const Vec3 nv = ch * v + w * e + v.cross(e);
-  q = Quat(ch * w - sh * v[k], nv.x(), nv.y(), nv.z());
+  Vec3 nv;
+  nv[K] = ch * v[K] + w * sh;
+  nv[i] = ch * v[i] + v[j] * sh;
+  nv[j] = ch * v[j] - v[i] * sh;
+  q = Quat(ch * w - sh * v[K], nv.x(), nv.y(), nv.z());
 }
 
 // The drift of an isotropic body's orientation on plain components, for T = double or
@@ -128,11 +133,11 @@ inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Ve
   Vec3 lb = r.transpose() * omega;       // body angular velocity
   lb = lb.cwiseProduct(inertia);         // body angular momentum
   lb += r.transpose() * (0.5 * dt * torque);
-  rotate_about_body_axis(q, lb, 0, 0.5 * dt * lb[0] / inertia[0]);
-  rotate_about_body_axis(q, lb, 1, 0.5 * dt * lb[1] / inertia[1]);
-  rotate_about_body_axis(q, lb, 2, dt * lb[2] / inertia[2]);
-  rotate_about_body_axis(q, lb, 1, 0.5 * dt * lb[1] / inertia[1]);
-  rotate_about_body_axis(q, lb, 0, 0.5 * dt * lb[0] / inertia[0]);
+  rotate_about_body_axis<0>(q, lb, 0.5 * dt * lb[0] / inertia[0]);
+  rotate_about_body_axis<1>(q, lb, 0.5 * dt * lb[1] / inertia[1]);
+  rotate_about_body_axis<2>(q, lb, dt * lb[2] / inertia[2]);
+  rotate_about_body_axis<1>(q, lb, 0.5 * dt * lb[1] / inertia[1]);
+  rotate_about_body_axis<0>(q, lb, 0.5 * dt * lb[0] / inertia[0]);
   q.normalize();
   omega = q.toRotationMatrix() * lb.cwiseQuotient(inertia);
 }
