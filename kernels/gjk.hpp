@@ -103,9 +103,11 @@ inline Vec3 edge(const Simplex& s, int i, int j) {
 // Closest point of a simplex to the origin: the point, the supporting sub-simplex
 // (indices into the input) and its barycentric weights.
 struct Closest {
-  Vec3 v;
-  std::array<double, 4> lambda;
-  std::array<std::uint8_t, 4> index;
+  // Initialised, though every solver sets what it uses: a copy (keep_closer) reads the
+  // unused weights too, which GCC flags once the solvers are inlined into the step.
+  Vec3 v = Vec3::Zero();
+  std::array<double, 4> lambda{};
+  std::array<std::uint8_t, 4> index{};
   int count = 0;
   bool inside = false;  // origin inside the tetrahedron
 };

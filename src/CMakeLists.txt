@@ -43,3 +43,11 @@ target_link_libraries(tangle PRIVATE tangle_analysis)
 
 # issue 5: dense packings and `tangle pack`
 target_sources(tangle_core PRIVATE solver/pack.cpp app/pack_cmd.cpp)
+# The narrow phase and the contact patch are inlined into System::generic_contacts
+# (system.cpp); at GCC's default limits the 3-vector helpers of Eigen (products,
+# cross products) and parts of the patch were called out of line, ~6 % of a dense
+# cross step in perf. Raised for this file only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(solver/system.cpp PROPERTIES COMPILE_OPTIONS
+    "--param=max-inline-insns-single=2000;--param=large-function-growth=2000;--param=inline-unit-growth=400")
+endif()
