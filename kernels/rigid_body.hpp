@@ -11,7 +11,9 @@
 // inertia is the principal (body-frame, diagonal) moment of inertia [kg m^2].
 #pragma once
 #include <cmath>
+#include <type_traits>
 
+#include "kernels/lanes8.hpp"
 #include "kernels/vec.hpp"
 
 namespace tangle {
@@ -25,42 +27,19 @@ inline void kick(Vec3& v, const Vec3& f, double inv_m, double dt) { v += (0.5 * 
 
 // cos and sin of a small angle: below 1e-3 rad (every sub-rotation of a DEM step)
 // the series to x^5 / x^6 is exact to round-off (next terms below 2e-25 relative).
+template <class T>
+inline void cos_sin_series(const T& x, const T& x2, T& c, T& s) {
+  c = 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 / 720.0));
+  s = x * (1.0 - x2 * (1.0 / 6.0 - x2 / 120.0));
+}
 inline void cos_sin(double x, double& c, double& s) {
   const double x2 = x * x;
   if (x2 < 1e-6) {
-    c = 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 / 720.0));
-    s = x * (1.0 - x2 * (1.0 / 6.0 - x2 / 120.0));
+    cos_sin_series(x, x2, c, s);
   } else {
     c = std::cos(x);
     s = std::sin(x);
   }
-}
-
-// Rotation of q by the body-axis rotation angle phi about principal axis K, and the
-// matching counter-rotation of the body-frame angular momentum lb. K is a template
-// parameter so that each of the five sub-rotations of a step compiles to its own
-// straight-line code (called out of line with a run-time axis, the five were 6 % of a
-// poured pile's step). cos and sin of phi come from those of phi / 2 by the double-angle
-// formulas: one series (or one cos/sin pair) per sub-rotation instead of two.
-template <int K>
-inline void rotate_about_body_axis(Quat& q, Vec3& lb, double phi) {
-  constexpr int i = (K + 1) % 3, j = (K + 2) % 3;
-  double ch, sh;
-  cos_sin(0.5 * phi, ch, sh);
-  const double c = (ch - sh) * (ch + sh), s = 2.0 * sh * ch;
-  const double li = lb[i], lj = lb[j];
-  // In the rotated body frame the fixed world vector L appears turned by -phi.
-  lb[i] = c * li + s * lj;
-  lb[j] = -s * li + c * lj;
-  // q * (cos(phi/2) + sin(phi/2) e_K), written out: the right factor has one vector
-  // component, so the product needs 8 multiplications, not 16.
-  const double w = q.w();
-  const Vec3 v = q.vec();
-  Vec3 nv;
-  nv[K] = ch * v[K] + w * sh;
-  nv[i] = ch * v[i] + v[j] * sh;
-  nv[j] = ch * v[j] - v[i] * sh;
-  q = Quat(ch * w - sh * v[K], nv.x(), nv.y(), nv.z());
 }
 
 // The drift of an isotropic body's orientation on plain components, for T = double or
@@ -121,6 +100,68 @@ inline void rotate_kick_drift_isotropic(Quat& q, Vec3& omega, const Vec3& torque
   rotate_drift_isotropic(q, omega, dt);
 }
 
+// The anisotropic kick-drift on plain components, for T = double or a GCC vector of
+// doubles (the step runs it on eight bodies at once, kernels/lanes8.hpp; one formula, so
+// both give the same bits). q = (x, y, z, w) maps body to world; omega and torque are
+// world vectors; inertia the principal moments I and hdt_inv = (dt/2) / I. cs(h, c, s)
+// gives cos and sin of a sub-rotation's half angle h (cos_sin for doubles; the vector
+// caller takes the series and flags any lane beyond it).
+template <class T, class CosSin>
+inline void anisotropic_kick_drift(T q[4], T omega[3], const T torque[3], const T inertia[3],
+                                   const T hdt_inv[3], double dt, CosSin cs) {
+  // R(q), Eigen's toRotationMatrix written out.
+  auto rot = [](const T* q4, T r[3][3]) {
+    const T tx = 2.0 * q4[0], ty = 2.0 * q4[1], tz = 2.0 * q4[2];
+    const T twx = tx * q4[3], twy = ty * q4[3], twz = tz * q4[3];
+    const T txx = tx * q4[0], txy = ty * q4[0], txz = tz * q4[0];
+    const T tyy = ty * q4[1], tyz = tz * q4[1], tzz = tz * q4[2];
+    r[0][0] = 1.0 - (tyy + tzz); r[0][1] = txy - twz; r[0][2] = txz + twy;
+    r[1][0] = txy + twz; r[1][1] = 1.0 - (txx + tzz); r[1][2] = tyz - twx;
+    r[2][0] = txz - twy; r[2][1] = tyz + twx; r[2][2] = 1.0 - (txx + tyy);
+  };
+  T r[3][3];
+  rot(q, r);
+  // Body angular momentum, then the half kick by the torque in the body frame.
+  T lb[3], ht[3];
+  for (int k = 0; k < 3; ++k) ht[k] = (0.5 * dt) * torque[k];
+  for (int k = 0; k < 3; ++k) {
+    const T wb = (r[0][k] * omega[0] + r[1][k] * omega[1]) + r[2][k] * omega[2];
+    lb[k] = wb * inertia[k] + ((r[0][k] * ht[0] + r[1][k] * ht[1]) + r[2][k] * ht[2]);
+  }
+  // X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2): each an exact rotation by phi about body axis K
+  // (rotate_about_body_axis, on components). The angular speeds lb_K / I_K come from
+  // products with hdt_inv, whose divisions lie off this chain (the rotor is
+  // latency-bound).
+  auto sub = [&](auto axis, const T& phi) {
+    constexpr int K = decltype(axis)::value, i = (K + 1) % 3, j = (K + 2) % 3;
+    T ch, sh;
+    cs(0.5 * phi, ch, sh);
+    const T c = (ch - sh) * (ch + sh), s = 2.0 * sh * ch;
+    const T li = lb[i], lj = lb[j];
+    lb[i] = c * li + s * lj;
+    lb[j] = c * lj - s * li;
+    const T w = q[3], vk = q[K], vi = q[i], vj = q[j];
+    q[K] = ch * vk + w * sh;
+    q[i] = ch * vi + vj * sh;
+    q[j] = ch * vj - vi * sh;
+    q[3] = ch * w - sh * vk;
+  };
+  using X = std::integral_constant<int, 0>;
+  using Y = std::integral_constant<int, 1>;
+  using Z = std::integral_constant<int, 2>;
+  sub(X{}, lb[0] * hdt_inv[0]);
+  sub(Y{}, lb[1] * hdt_inv[1]);
+  sub(Z{}, 2.0 * (lb[2] * hdt_inv[2]));
+  sub(Y{}, lb[1] * hdt_inv[1]);
+  sub(X{}, lb[0] * hdt_inv[0]);
+  const T norm = sqrt_of(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3]);
+  for (int k = 0; k < 4; ++k) q[k] = q[k] / norm;
+  rot(q, r);
+  T wb[3];
+  for (int k = 0; k < 3; ++k) wb[k] = lb[k] / inertia[k];
+  for (int k = 0; k < 3; ++k) omega[k] = (r[k][0] * wb[0] + r[k][1] * wb[1]) + r[k][2] * wb[2];
+}
+
 // Half kick of the angular momentum by the world torque, then the free-rotor
 // drift over dt. omega is updated to the end-of-drift value.
 inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Vec3& inertia,
@@ -129,21 +170,15 @@ inline void rotate_kick_drift(Quat& q, Vec3& omega, const Vec3& torque, const Ve
     rotate_kick_drift_isotropic(q, omega, torque, 0.5 * dt / inertia[0], dt);
     return;
   }
-  const Mat3 r = q.toRotationMatrix();
-  Vec3 lb = r.transpose() * omega;       // body angular velocity
-  lb = lb.cwiseProduct(inertia);         // body angular momentum
-  lb += r.transpose() * (0.5 * dt * torque);
-  // The five sub-rotations are a chain (each angle depends on lb as the one before left
-  // it): their angular speeds lb_k / I_k by a product with 1 / I_k, whose divisions run
-  // off the chain, at the start (measured: the rotor is latency-bound, ~300 cycles).
-  const Vec3 hdt_inv = (0.5 * dt) * inertia.cwiseInverse();
-  rotate_about_body_axis<0>(q, lb, lb[0] * hdt_inv[0]);
-  rotate_about_body_axis<1>(q, lb, lb[1] * hdt_inv[1]);
-  rotate_about_body_axis<2>(q, lb, 2.0 * (lb[2] * hdt_inv[2]));
-  rotate_about_body_axis<1>(q, lb, lb[1] * hdt_inv[1]);
-  rotate_about_body_axis<0>(q, lb, lb[0] * hdt_inv[0]);
-  q.normalize();
-  omega = q.toRotationMatrix() * lb.cwiseQuotient(inertia);
+  double qc[4] = {q.x(), q.y(), q.z(), q.w()};
+  double w[3] = {omega.x(), omega.y(), omega.z()};
+  const double t[3] = {torque.x(), torque.y(), torque.z()};
+  const double in[3] = {inertia.x(), inertia.y(), inertia.z()};
+  const double hi[3] = {(0.5 * dt) / in[0], (0.5 * dt) / in[1], (0.5 * dt) / in[2]};
+  anisotropic_kick_drift(qc, w, t, in, hi, dt,
+                         [](double h, double& c, double& s) { cos_sin(h, c, s); });
+  q = Quat(qc[3], qc[0], qc[1], qc[2]);
+  omega = Vec3(w[0], w[1], w[2]);
 }
 
 // Second half kick of the angular momentum: L += h/2 T, in the world frame.

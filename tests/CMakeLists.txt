@@ -32,7 +32,7 @@ tangle_test(impact_test solver/impact_test.cpp)
 tangle_test(rolling_test solver/rolling_test.cpp)
 tangle_test(slope_test solver/slope_test.cpp)
 tangle_test(determinism_test solver/determinism_test.cpp)
-tangle_test(sphere_paths_test solver/sphere_paths_test.cpp)
+tangle_test(fast_paths_test solver/fast_paths_test.cpp)
 tangle_test(settling_test solver/settling_test.cpp)
 tangle_test(contact_network_test solver/contact_network_test.cpp)
 # --- io / app ---

@@ -30,6 +30,7 @@
 
 #include "kernels/contact_law.hpp"
 #include "kernels/rigid_body.hpp"
+#include "kernels/lanes8.hpp"
 #include "solver/parallel.hpp"
 #include "solver/system.hpp"
 
@@ -454,60 +455,6 @@ void System::sphere_forces(bool kick) {
     }
   }
 }
-
-namespace {
-
-// Eight bodies' doubles in one GCC vector (two AVX2 or one AVX-512 register; GCC lowers
-// it to whatever the build's ISA has). The kick-drift below runs on eight spheres at a
-// time: the translation element-wise on the stored x, y, z triplets, the rotor on
-// components transposed out of them.
-using V8 = double __attribute__((vector_size(64)));
-
-inline V8 load8(const double* p) {
-  V8 r;
-  std::memcpy(&r, p, sizeof r);
-  return r;
-}
-inline void store8(double* p, const V8& a) { std::memcpy(p, &a, sizeof a); }
-
-// Eight Vec3 stored as 24 doubles (a, b, c) -> the x, y and z of the eight.
-inline void split3(const V8& a, const V8& b, const V8& c, V8& x, V8& y, V8& z) {
-  const V8 tx = __builtin_shufflevector(a, b, 0, 3, 6, 9, 12, 15, 0, 0);
-  const V8 ty = __builtin_shufflevector(a, b, 1, 4, 7, 10, 13, 0, 0, 0);
-  const V8 tz = __builtin_shufflevector(a, b, 2, 5, 8, 11, 14, 0, 0, 0);
-  x = __builtin_shufflevector(tx, c, 0, 1, 2, 3, 4, 5, 10, 13);
-  y = __builtin_shufflevector(ty, c, 0, 1, 2, 3, 4, 8, 11, 14);
-  z = __builtin_shufflevector(tz, c, 0, 1, 2, 3, 4, 9, 12, 15);
-}
-// Eight quaternions stored as 32 doubles (x y z w each) <-> their four components.
-inline void split4(const V8* q, V8& x, V8& y, V8& z, V8& w) {
-  const V8 xy01 = __builtin_shufflevector(q[0], q[1], 0, 4, 8, 12, 1, 5, 9, 13);
-  const V8 xy23 = __builtin_shufflevector(q[2], q[3], 0, 4, 8, 12, 1, 5, 9, 13);
-  const V8 zw01 = __builtin_shufflevector(q[0], q[1], 2, 6, 10, 14, 3, 7, 11, 15);
-  const V8 zw23 = __builtin_shufflevector(q[2], q[3], 2, 6, 10, 14, 3, 7, 11, 15);
-  x = __builtin_shufflevector(xy01, xy23, 0, 1, 2, 3, 8, 9, 10, 11);
-  y = __builtin_shufflevector(xy01, xy23, 4, 5, 6, 7, 12, 13, 14, 15);
-  z = __builtin_shufflevector(zw01, zw23, 0, 1, 2, 3, 8, 9, 10, 11);
-  w = __builtin_shufflevector(zw01, zw23, 4, 5, 6, 7, 12, 13, 14, 15);
-}
-inline void join4(const V8& x, const V8& y, const V8& z, const V8& w, V8* q) {
-  const V8 xz_lo = __builtin_shufflevector(x, z, 0, 8, 1, 9, 2, 10, 3, 11);  // x0 z0 x1 z1 ..
-  const V8 xz_hi = __builtin_shufflevector(x, z, 4, 12, 5, 13, 6, 14, 7, 15);
-  const V8 yw_lo = __builtin_shufflevector(y, w, 0, 8, 1, 9, 2, 10, 3, 11);
-  const V8 yw_hi = __builtin_shufflevector(y, w, 4, 12, 5, 13, 6, 14, 7, 15);
-  q[0] = __builtin_shufflevector(xz_lo, yw_lo, 0, 8, 1, 9, 2, 10, 3, 11);
-  q[1] = __builtin_shufflevector(xz_lo, yw_lo, 4, 12, 5, 13, 6, 14, 7, 15);
-  q[2] = __builtin_shufflevector(xz_hi, yw_hi, 0, 8, 1, 9, 2, 10, 3, 11);
-  q[3] = __builtin_shufflevector(xz_hi, yw_hi, 4, 12, 5, 13, 6, 14, 7, 15);
-}
-// Per-body coefficients c0..c7 -> their pattern over the 24 doubles of eight Vec3.
-inline void spread3(const V8& c, V8& a, V8& b, V8& d) {
-  a = __builtin_shufflevector(c, c, 0, 0, 0, 1, 1, 1, 2, 2);
-  b = __builtin_shufflevector(c, c, 2, 3, 3, 3, 4, 4, 4, 5);
-  d = __builtin_shufflevector(c, c, 5, 5, 6, 6, 6, 7, 7, 7);
-}
-
-}  // namespace
 
 // The first half step of a spheres-only system: v += dt/2 f/m, x += dt v, the half kick
 // of omega and the exact drift of q (kernels/rigid_body.hpp), and the largest squared

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "contacts/narrow_phase.hpp"
+#include "kernels/lanes8.hpp"
 #include "kernels/rigid_body.hpp"
 #include "solver/parallel.hpp"
 
@@ -205,16 +206,100 @@ void System::step() {
   if (spheres_only()) {
     max_d2 = sphere_kick_drift();  // the same loop for spheres, inlined (sphere_forces.cpp)
   } else {
-#pragma omp parallel for schedule(static) reduction(max : max_disp, max_d2) if (n >= kMinParallelBodies)
-    for (std::size_t i = 0; i < n; ++i) {
-      const ParticleType& t = types[store.type[i]];
-      kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
-      rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+    // Eight bodies at a time where all eight are anisotropic (crosses: the rotor is a
+    // latency-bound chain of five sub-rotations, ~120 ns per body alone): the
+    // translation element-wise on the stored triplets, the rotor on components
+    // (anisotropic_kick_drift, kernels/rigid_body.hpp), the same formulas as the scalar
+    // path, which takes the tail, mixed blocks and any block whose rotor leaves the
+    // series: the same bits wherever a thread split puts the block boundaries.
+    const std::uint16_t* type = store.type.data();
+    double* xs = store.x.data()->data();
+    double* vs = store.v.data()->data();
+    double* ws = store.w.data()->data();
+    const double* fs = store.f.data()->data();
+    const double* ts = store.t.data()->data();
+    double* qs = store.q.data()->coeffs().data();
+    auto displacement = [&](std::size_t i, double& disp, double& d2) {
+      const ParticleType& t = types[type[i]];
       const Vec3 dx = store.x[i] - store.x_ref[i];
       if (t.rotation_arm > 0.0)
-        max_disp = std::max(max_disp, dx.norm() + t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]));
+        disp = std::max(disp, dx.norm() + t.rotation_arm * quat_angle_bound(store.q[i], store.q_ref[i]));
       else
-        max_d2 = std::max(max_d2, dx.squaredNorm());
+        d2 = std::max(d2, dx.squaredNorm());
+    };
+    const std::size_t nb = n / 8;
+#pragma omp parallel reduction(max : max_disp, max_d2) if (n >= kMinParallelBodies)
+    {
+      auto scalar = [&](std::size_t i) {
+        const ParticleType& t = types[type[i]];
+        kick_drift(store.x[i], store.v[i], store.f[i], 1.0 / t.mass, dt);
+        rotate_kick_drift(store.q[i], store.w[i], store.t[i], t.inertia, dt, t.isotropic);
+      };
+#pragma omp for schedule(static) nowait
+      for (std::size_t b = 0; b < nb; ++b) {
+        const std::size_t i0 = 8 * b, o = 24 * b;
+        bool anisotropic = true;
+        for (int p = 0; p < 8; ++p) anisotropic = anisotropic && !types[type[i0 + p]].isotropic;
+        if (!anisotropic) {
+          for (int p = 0; p < 8; ++p) {
+            scalar(i0 + p);
+            displacement(i0 + p, max_disp, max_d2);
+          }
+          continue;
+        }
+        alignas(64) double cv[8], in[3][8], hi[3][8];
+        for (int p = 0; p < 8; ++p) {
+          const ParticleType& t = types[type[i0 + p]];
+          cv[p] = 0.5 * dt * (1.0 / t.mass);  // kick_drift's coefficient, the same bits
+          for (int k = 0; k < 3; ++k) {
+            in[k][p] = t.inertia[k];
+            hi[k][p] = (0.5 * dt) / t.inertia[k];
+          }
+        }
+        V8 c0, c1, c2;
+        spread3(load8(cv), c0, c1, c2);
+        const V8 v0 = load8(vs + o) + c0 * load8(fs + o);
+        const V8 v1 = load8(vs + o + 8) + c1 * load8(fs + o + 8);
+        const V8 v2 = load8(vs + o + 16) + c2 * load8(fs + o + 16);
+        store8(vs + o, v0); store8(vs + o + 8, v1); store8(vs + o + 16, v2);
+        store8(xs + o, load8(xs + o) + dt * v0);
+        store8(xs + o + 8, load8(xs + o + 8) + dt * v1);
+        store8(xs + o + 16, load8(xs + o + 16) + dt * v2);
+        double* qb = qs + 32 * b;
+        V8 q4[4] = {load8(qb), load8(qb + 8), load8(qb + 16), load8(qb + 24)};
+        V8 q[4], w[3], t[3];
+        split4(q4, q[0], q[1], q[2], q[3]);
+        split3(load8(ws + o), load8(ws + o + 8), load8(ws + o + 16), w[0], w[1], w[2]);
+        split3(load8(ts + o), load8(ts + o + 8), load8(ts + o + 16), t[0], t[1], t[2]);
+        const V8 inv[3] = {load8(in[0]), load8(in[1]), load8(in[2])};
+        const V8 hiv[3] = {load8(hi[0]), load8(hi[1]), load8(hi[2])};
+        V8 worst = {};  // the largest squared half angle of the sub-rotations, per lane
+        anisotropic_kick_drift(q, w, t, inv, hiv, dt, [&](const V8& h, V8& c, V8& s) {
+          const V8 h2 = h * h;
+          worst = h2 > worst ? h2 : worst;
+          cos_sin_series(h, h2, c, s);
+        });
+        bool series = true;
+        for (int p = 0; p < 8; ++p) series = series && worst[p] < 1e-6;
+        if (series) {
+          join4(q[0], q[1], q[2], q[3], q4);
+          for (int k = 0; k < 4; ++k) store8(qb + 8 * k, q4[k]);
+          V8 a, bb, c;
+          join3(w[0], w[1], w[2], a, bb, c);
+          store8(ws + o, a); store8(ws + o + 8, bb); store8(ws + o + 16, c);
+        } else {  // a fast spinner in the block: each rotor by the scalar path
+          for (int p = 0; p < 8; ++p) {
+            const ParticleType& tp = types[type[i0 + p]];
+            rotate_kick_drift(store.q[i0 + p], store.w[i0 + p], store.t[i0 + p], tp.inertia, dt, false);
+          }
+        }
+        for (int p = 0; p < 8; ++p) displacement(i0 + p, max_disp, max_d2);
+      }
+#pragma omp for schedule(static)
+      for (std::size_t i = 8 * nb; i < n; ++i) {
+        scalar(i);
+        displacement(i, max_disp, max_d2);
+      }
     }
   }
   max_disp = std::max(max_disp, std::sqrt(max_d2));

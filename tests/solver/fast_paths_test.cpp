@@ -1,4 +1,4 @@
-// The fast paths of a spheres-only system against the general ones, bit for bit.
+// The integrators' and the sphere loop's fast paths against the general ones, bit for bit.
 //
 // The first half step of a spheres-only system (System::sphere_kick_drift, eight
 // spheres at a time) against the scalar kernels of kernels/rigid_body.hpp, bit for bit:
@@ -81,6 +81,62 @@ TEST(SphereKickDrift, EightWideMatchesScalarKernelsBitForBit) {
     EXPECT_TRUE(sys.store.x[i] == ref.x[i]) << "body " << i;
     EXPECT_TRUE(sys.store.q[i].coeffs() == ref.q[i].coeffs()) << "body " << i;
   }
+}
+
+// The same for the anisotropic first half step (System::step on bodies glued from
+// pieces, eight at a time, kernels/rigid_body.hpp's anisotropic_kick_drift): crosses in
+// blocks of eight, a tail, a block mixed with an isotropic body (a sphere) and fast
+// spinners whose sub-rotations leave the series (one in a block, one in the tail).
+TEST(CrossKickDrift, EightWideMatchesScalarKernelsBitForBit) {
+  System sys;
+  sys.params.dt = 2.5e-6;
+  for (MaterialSpec* m : {&sys.particle_particle, &sys.particle_wall}) {
+    m->from_procedure = true;
+    m->en = 0.5;
+    m->et = 0.5;
+    m->mu = 0.5;
+    m->delta_max = 1e-5;
+    m->v_max = 1.0;
+  }
+  sys.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
+  sys.types.push_back(make_sphere_type("bead", 2e-3, 2500.0));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::size_t n = 8 * 6 + 3;
+  for (std::size_t i = 0; i < n; ++i) {
+    // Far apart (no contacts): forces are the weight; the torques are set below.
+    const Vec3 x(0.05 * static_cast<double>(i % 7), 0.05 * static_cast<double>(i / 7), 0.0);
+    sys.store.add(i == 20 ? 1 : 0, x, Quat(u(rng), u(rng), u(rng), u(rng)).normalized());
+    sys.store.v.back() = Vec3(u(rng), u(rng), u(rng));
+    sys.store.w.back() = 200.0 * Vec3(u(rng), u(rng), u(rng));
+  }
+  // Sub-rotation half angles of ~0.1 rad (|omega| dt / 4 for the X and Y ones): far
+  // beyond the series (below 1e-3 rad its result has the trigonometric bits anyway).
+  sys.store.w[11] = Vec3(9e4, -7e4, 8e4);
+  sys.store.w[49] = Vec3(-8e4, 9e4, 7e4);
+  sys.prepare();
+  for (std::size_t i = 0; i < n; ++i) sys.store.t[i] = 1e-6 * Vec3(u(rng), u(rng), u(rng));
+  ParticleStore ref = sys.store;
+  const double dt = sys.params.dt;
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = sys.types[ref.type[i]];
+    kick_drift(ref.x[i], ref.v[i], ref.f[i], 1.0 / t.mass, dt);
+    rotate_kick_drift(ref.q[i], ref.w[i], ref.t[i], t.inertia, dt, t.isotropic);
+  }
+  sys.step();
+  // x and q are final after the first half step (the gather kicks v and w only).
+  EXPECT_TRUE(same_bits(sys.store.x.data()->data(), ref.x.data()->data(), 3 * n));
+  EXPECT_TRUE(same_bits(sys.store.q.data()->coeffs().data(), ref.q.data()->coeffs().data(), 4 * n));
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_TRUE(sys.store.q[i].coeffs() == ref.q[i].coeffs()) << "body " << i;
+    EXPECT_NEAR(sys.store.q[i].norm(), 1.0, 1e-15) << "body " << i;
+  }
+  // omega after the first half: redo the step's second kick on the reference.
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = sys.types[ref.type[i]];
+    rotate_kick(ref.q[i], ref.w[i], sys.store.t[i], t.inertia, dt, t.isotropic);
+  }
+  EXPECT_TRUE(same_bits(sys.store.w.data()->data(), ref.w.data()->data(), 3 * n));
 }
 
 // The drift is the exact rotation by |omega| dt about omega: the series and the
