@@ -24,9 +24,9 @@ bool same_bits(const double* a, const double* b, std::size_t n) {
   return std::memcmp(a, b, n * sizeof(double)) == 0;
 }
 
-TEST(SphereKickDrift, EightWideMatchesScalarKernelsBitForBit) {
-  System sys;
-  sys.params.dt = 1e-6;
+// Both material pairs from the procedure of Section II C 2 (the values do not matter
+// here, only that the set-up accepts the time step).
+void procedure_materials(System& sys) {
   for (MaterialSpec* m : {&sys.particle_particle, &sys.particle_wall}) {
     m->from_procedure = true;
     m->en = 0.5;
@@ -35,6 +35,12 @@ TEST(SphereKickDrift, EightWideMatchesScalarKernelsBitForBit) {
     m->delta_max = 1e-5;
     m->v_max = 1.0;
   }
+}
+
+TEST(SphereKickDrift, EightWideMatchesScalarKernelsBitForBit) {
+  System sys;
+  sys.params.dt = 1e-6;
+  procedure_materials(sys);
   sys.types.push_back(make_sphere_type("small", 1e-3, 2500.0));
   sys.types.push_back(make_sphere_type("large", 1.6e-3, 1200.0));
   std::mt19937_64 rng(12);
@@ -90,14 +96,7 @@ TEST(SphereKickDrift, EightWideMatchesScalarKernelsBitForBit) {
 TEST(CrossKickDrift, EightWideMatchesScalarKernelsBitForBit) {
   System sys;
   sys.params.dt = 2.5e-6;
-  for (MaterialSpec* m : {&sys.particle_particle, &sys.particle_wall}) {
-    m->from_procedure = true;
-    m->en = 0.5;
-    m->et = 0.5;
-    m->mu = 0.5;
-    m->delta_max = 1e-5;
-    m->v_max = 1.0;
-  }
+  procedure_materials(sys);
   sys.types.push_back(make_cross_type("cross", 0.027, 0.002, 0.003, 770.0));
   sys.types.push_back(make_sphere_type("bead", 2e-3, 2500.0));
   std::mt19937_64 rng(5);
