@@ -498,45 +498,38 @@ void System::generic_contacts(NarrowStats& st) {
       const Vec3 m_k = h.m_k, n_prev = h.n_prev;
       twist_prev = m_k.dot(n_prev);
     }
-    const ContactForceOut fo =
-        contact_force<Memory, Rolling>(coef, c.normal, c.delta, v_rel, w_rel, r_eff, dt, h);
+    // Patch torques (contact_patch.hpp): the normal dashpots and the tangential
+    // springs and dashpots spread evenly over the overlap polygon, about C, with T its
+    // area second moment. Rocking: the normal dashpots give -eta_n S w_rel, S =
+    // [n]x T [n]x^T (measured: without it a bar rocked on the floor for ever).
+    // Twisting about n (measured: without it a lone cross on the floor kept spinning
+    // at 1.5e-3 rad/s): in the law, under one Coulomb bound with the tangential force
+    // (PatchTwist, kernels/contact_law.hpp). A point contact has T = 0: the paper's
+    // law alone.
+    PatchTwist tw;
+    if (c.patch) {
+      tw.rho2 = c.moments.trace();
+      tw.wn = w_rel.dot(c.normal);
+      tw.spring = twist_prev;
+    }
+    const ContactForceOut fo = contact_force<Memory, Rolling>(
+        coef, c.normal, c.delta, v_rel, w_rel, r_eff, dt, h, c.patch ? &tw : nullptr);
     Vec3 torque = fo.torque;
     if (c.patch) {
-      // Patch torques (contact_patch.hpp): the normal dashpots and the tangential
-      // springs and dashpots spread evenly over the overlap polygon, about C, with T its
-      // area second moment. Rocking: the normal dashpots give -eta_n S w_rel, S =
-      // [n]x T [n]x^T (measured: without it a bar rocked on the floor for ever).
-      // Twisting about n: the tangential springs give -k_t rho^2 (twist), rho^2 = tr T,
-      // incremental with memory, the dashpots -eta_t rho^2 w_n, Coulomb-capped at
-      // mu F_n rho (the mean lever arm of a ring; within 15 % of a disc's or a strip's).
-      // A point contact has T = 0: the paper's law alone.
       const Vec3& n = c.normal;
       const Mat3 tm = c.moments.matrix();
-      const double rho2 = c.moments.trace();
-      const double wn = w_rel.dot(n);
       torque -= coef.eta_n * n.cross(tm * w_rel.cross(n));
-      const double m_damp = -coef.eta_t * rho2 * wn;
-      const double m_max = coef.mu * fo.fn * std::sqrt(rho2);
-      double m_tw = m_damp;
       if constexpr (Memory) {
-        double m_spring = twist_prev - coef.kt * rho2 * wn * dt;
-        m_tw = m_spring + m_damp;
-        if (std::abs(m_tw) > m_max) {
-          m_tw = std::copysign(m_max, m_tw);
-          m_spring = m_tw - m_damp;  // eq. (8)'s rule: continuous when it desaturates
-        }
         if constexpr (kScalarTwist) {
           // What the next step reads: m_k . n_prev with n_prev = n (the law set it).
-          const Vec3 m_k = m_spring * n;
+          const Vec3 m_k = tw.spring * n;
           const Vec3 n_next = h.n_prev;
           h.twist = m_k.dot(n_next);
         } else {
-          h.m_k = m_spring * n;
+          h.m_k = tw.spring * n;
         }
-      } else if (std::abs(m_tw) > m_max) {
-        m_tw = std::copysign(m_max, m_tw);
       }
-      torque += m_tw * n;
+      torque += tw.torque * n;
     }
     // A duplicate's share (merge weights above): the history evolves unscaled, the
     // outputs carry the share.

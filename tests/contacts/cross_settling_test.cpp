@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -60,7 +61,10 @@ TEST(CrossSettling, StackOfSixCrossesComesToRest) {
 TEST(CrossSettling, PileOfSixBarsComesToRest) {
   omp_set_num_threads(1);
   System sys = stack(6, true);
-  run(sys, 1.5);
+  // At rest (1e-9 m/s) after 1.9 s; since patches bound friction and twist together
+  // (kernels/contact_law.hpp, PatchTwist) the last rocking of a bar leaning on another
+  // decays over ~0.5 s more than before (then: at rest by 1.4 s).
+  run(sys, 2.5);
   const Diagnostics d = sys.diagnostics();
   EXPECT_LT(d.mean_speed, 1e-8);
   EXPECT_LT(d.max_speed, 1e-8);
@@ -92,11 +96,18 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
 // 5 x 5 cm box (Table I, with memory) settle to rest, and stay there, for each of three
 // seeds (a single seed passed or failed on round-off: before the split faces of
 // contact_patch.hpp, 3 of 6 seeds still crept at 1e-6 to 1e-5 m/s after 1.5 s, two
-// crosses leaning face to face on each other). Measured with this case: rest
-// (1e-9 m/s) after 0.30 to 0.88 s for seeds 1-6. The bound is the issue's, 1e-8 m/s,
-// on the mean and (ten times it) on the fastest cross, checked every 1000 steps over
-// 0.05 s after rest was reached and 0.05 s of grace, so a pile that only passes through
-// a quiet moment fails. (A settled 60-cross column stepped on for 1.4 s after rest stays at 5e-13 m/s,
+// crosses leaning face to face on each other). The pile must reach rest (1e-9 m/s)
+// within 2.5 s and be at rest at 2.5 s: the issue's bound, 1e-8 m/s, on the mean and
+// (ten times it) on the fastest cross, checked every 1000 steps over 0.05 s after
+// 0.05 s of grace, so a pile that only passes through a quiet moment fails.
+// Measured with this case since patches bound friction and twist together
+// (kernels/contact_law.hpp, PatchTwist), seeds 1-8: first rest after 0.40 to 1.82 s;
+// seeds 2 and 7 slip once more after that first quiet moment (to 6e-8 and 1e-8 m/s
+// mean) and are at rest for good from 1.95 and 1.24 s; seed 8 still creeps at
+// 5.5e-7 m/s at 3 s (a cross tipping over slowly), an open item of issue 3. Before
+// (separate bounds, eq. (8)'s dashpot memory in a patch's saturated spring, which pumped
+// energy into spinning bars): first rest after 0.30 to 0.88 s for seeds 1-6.
+// (A settled 60-cross column stepped on for 1.4 s after rest stays at 5e-13 m/s,
 // the round-off floor.)
 class PouredColumn : public ::testing::TestWithParam<int> {};
 
@@ -131,7 +142,7 @@ band = 0.04
 
 [settle]
 rest_speed = 1e-9
-t_max = 1.5
+t_max = 2.5
 )";
   CaseConfig c = load_case(file.string());
   c.output_dir = (dir / "run").string();
@@ -148,8 +159,9 @@ t_max = 1.5
   load_checkpoint_system(s.checkpoint, sys, run);
   // The rest check sees the mean speed once: a last rocking mode that is still decaying
   // (seed 3: its peaks fall from 1e-8 to 1e-10 m/s in 0.05 s) may pass below 1e-9 for a
-  // moment. So 0.05 s of grace, then 0.05 s in which the pile must stay at rest.
-  const double t_grace = sys.time + 0.05;
+  // moment, and a pile may slip once more after it. So on to 2.5 s, 0.05 s of grace,
+  // then 0.05 s in which the pile must stay at rest.
+  const double t_grace = std::max(sys.time, 2.5) + 0.05;
   while (sys.time < t_grace) sys.step();
   const double t_end = sys.time + 0.05;
   double worst_mean = 0.0, worst_max = 0.0;

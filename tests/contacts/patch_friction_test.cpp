@@ -1,0 +1,129 @@
+// Friction of a flat contact (a contact patch, contact_patch.hpp): a 27 x 2 x 3 mm bar
+// lying on its 27 x 3 mm face on the floor (Table I's particle-wall material, with
+// memory), against closed forms, and the energy balance of a bar that spins, slides
+// and hops at once.
+//
+// Why the last one: a patch's point is the centroid of the penetration, and for a bar
+// at rest on the floor (overlap m g / k_n = 2.7e-9 m) a tilt of 1e-7 rad moves it by a
+// sixth of the bar. A bar that spins at 190 rad/s while it hops by 1e-8 m has its
+// contact point sweep from end to end within tens of steps, so the slip velocity at the
+// point jumps by w x (r - r') ~ 1 m/s between steps. With eq. (8)'s saturated spring,
+// which keeps the dashpot's memory of the last slip, that jump times eta_t (Table I:
+// eta_t / k_t = 330 steps) set the friction's direction at random, and the twisting
+// spring returned eta_t (rho^2 - rho'^2) w_n with the spin's sign: measured, this bar
+// spun up from 190 to 245 rad/s and gained half its energy in 0.3 s (two bars of the
+// pile of CrossSettling.PileOfSixBarsComesToRest reached 280 rad/s and slid 0.4 m
+// when a round-off change of 1e-15 sent the pile along another path). Patches now keep
+// the capped force and torque alone in a saturated spring, and bound force and twist
+// together (kernels/contact_law.hpp, PatchTwist); with two separate bounds a bar set
+// spinning flat at 100 rad/s hopped at once and stopped in 0.086 s instead of 0.129 s
+// (the second test).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "solver/scenes.hpp"
+#include "support/floor.hpp"
+
+namespace tangle {
+namespace {
+
+constexpr double kG = 9.81;
+constexpr double kMuWall = 0.62;  // Table I, particle-wall
+
+// One arm of the paper's cross (27 x 2 x 3 mm, 770 kg/m^3) lying on its 27 x 3 mm
+// face: the body's 2 mm axis (y) vertical, at its resting height, the arm along x.
+System bar_on_floor() {
+  System sys;
+  use_paper_crosses(sys);
+  sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
+  test::floor_only(sys);
+  const Quat q(Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitX()));
+  const double m = sys.types[0].mass;
+  sys.store.add(0, Vec3(0, 0, 0.001 - m * kG / 4.5e5), q);
+  sys.prepare();
+  return sys;
+}
+
+double energy(const System& sys) {
+  const Diagnostics d = sys.diagnostics();
+  return d.ke_trans + d.ke_rot + sys.types[0].mass * kG * sys.store.x[0].z();
+}
+
+TEST(PatchFriction, SlidingBarStopsAfterTheCoulombDistance) {
+  omp_set_num_threads(1);
+  System sys = bar_on_floor();
+  const double v0 = 0.2;
+  sys.store.v[0] = Vec3(v0, 0, 0);
+  const double x0 = sys.store.x[0].x();
+  double t_stop = -1.0;
+  while (sys.time < 0.1) {
+    sys.step();
+    if (t_stop < 0 && sys.store.v[0].x() <= 0.0) t_stop = sys.time;
+  }
+  // Coulomb: deceleration mu g, time v0 / (mu g) = 32.9 ms, distance v0^2 / (2 mu g) =
+  // 3.29 mm. The tangential spring (k_t = 300 N/m) stretches by mu m g / k_t = 2.5 um
+  // before it slips and gives part of it back after the stop: 1 % of either bound.
+  const double a = kMuWall * kG;
+  std::printf("slide: stop after %.4f s (Coulomb %.4f), %.4f mm (Coulomb %.4f)\n", t_stop, v0 / a,
+              1e3 * (sys.store.x[0].x() - x0), 1e3 * v0 * v0 / (2 * a));
+  EXPECT_NEAR(t_stop, v0 / a, 0.01 * v0 / a);
+  EXPECT_NEAR(sys.store.x[0].x() - x0, v0 * v0 / (2 * a), 0.01 * v0 * v0 / (2 * a));
+  EXPECT_LT(sys.diagnostics().max_speed, 1e-8);
+  // It slid straight: no sideways drift, no spin.
+  EXPECT_LT(std::abs(sys.store.x[0].y()), 1e-9);
+  EXPECT_LT(sys.diagnostics().mean_omega, 1e-6);
+}
+
+TEST(PatchFriction, SpinningBarStopsAfterTheTwistingTime) {
+  omp_set_num_threads(1);
+  System sys = bar_on_floor();
+  const double w0 = 100.0;
+  sys.store.w[0] = Vec3(0, 0, w0);
+  double t_stop = -1.0;
+  while (sys.time < 0.3) {
+    sys.step();
+    if (t_stop < 0 && sys.store.w[0].z() <= 0.0) t_stop = sys.time;
+  }
+  // The patch's twisting torque saturates at mu m g rho, rho^2 = tr T the second
+  // moment of the 27 x 3 mm face about its centre ((27^2 + 3^2) / 12 mm^2); the
+  // bar's moment of inertia about the vertical is m (27^2 + 3^2) / 12 mm^2, so the
+  // spin stops after w0 rho / (mu g) = 0.129 s. Within 2 %: the spring's give at the
+  // stop and the torque's ramp over the first steps.
+  const double rho = std::sqrt((27.0 * 27.0 + 3.0 * 3.0) / 12.0) * 1e-3;
+  const double t_closed = w0 * rho / (kMuWall * kG);
+  std::printf("spin: stop after %.4f s (twisting bound %.4f)\n", t_stop, t_closed);
+  EXPECT_NEAR(t_stop, t_closed, 0.02 * t_closed);
+  EXPECT_LT(sys.diagnostics().mean_omega, 1e-6);
+  EXPECT_LT(sys.diagnostics().max_speed, 1e-8);
+}
+
+// The bar of the header: spinning at 190 rad/s, sliding at 0.2 m/s and dropping onto the
+// floor at 0.35 mm/s. Friction and the dashpots only take energy: the mechanical energy
+// (kinetic plus potential; the contact's elastic energy, below 1e-9 J, is not in it)
+// never rises above its start by more than that elastic store, and the bar stops.
+TEST(PatchFriction, SpinningSlidingHoppingBarNeverGainsEnergyAndStops) {
+  omp_set_num_threads(1);
+  System sys = bar_on_floor();
+  sys.store.v[0] = Vec3(0.2, 0, -3.5e-4);
+  sys.store.w[0] = Vec3(0, 0, 190.0);
+  const double e0 = energy(sys);
+  double e_max = e0;
+  while (sys.time < 0.4) {
+    sys.step();
+    if (sys.step_count % 100 == 0) e_max = std::max(e_max, energy(sys));
+  }
+  std::printf("spinning, sliding, hopping: E0 %.4e J, largest rise %.2e J, stopped %s\n", e0,
+              e_max - e0, sys.diagnostics().max_speed < 1e-8 ? "yes" : "no");
+  EXPECT_LT(e_max - e0, 1e-8) << "e0 = " << e0;
+  const Diagnostics d = sys.diagnostics();
+  EXPECT_LT(d.max_speed, 1e-8);
+  EXPECT_LT(d.mean_omega, 1e-6);
+  EXPECT_EQ(d.wall_contacts, 1u);
+}
+
+}  // namespace
+}  // namespace tangle
