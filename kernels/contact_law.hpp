@@ -59,31 +59,17 @@ inline Vec3 rotate_between(const Vec3& from, const Vec3& to, const Vec3& v) {
   return c * v + k.cross(v) + k * (k.dot(v) / (1.0 + c));
 }
 
-// The friction of a contact patch (contact_patch.hpp): the tangential force and the
-// twisting torque about n of a face pressed on a face, under one Coulomb bound.
-//  - One bound: |f_t|^2 + (M / rho)^2 <= (mu F_n)^2, rho^2 = tr T the second moment of
-//    the patch about its point (the elliptic approximation of a sliding patch's limit
-//    surface, Howe and Cutkosky 1996). A patch's point is the centroid of the
-//    penetration, which for a face resting on a face (overlap ~3e-9 m) crosses the
-//    whole face as the face tilts by 1e-7 rad; with two separate bounds a spinning
-//    bar's slip at that point, w x r, drew the full mu F_n in a direction that flips as
-//    the point crosses the centre, a rocking torque with an infinite gain: measured, a
-//    bar set spinning flat on the floor at 100 rad/s started to hop at once and stopped
-//    in 0.086 s instead of the twisting law's 0.129 s. Under one bound a pure spin takes
-//    the whole bound as torque and a pure slide as force.
-//  - Twist: spring -k_t rho^2 (twist angle), incremental with memory, and dashpot
-//    -eta_t rho^2 w_n (the tangential springs and dashpots spread over the patch).
-//  - Saturated, the springs keep the capped force and torque alone (Cundall and
-//    Strack's rule), not eq. (8)'s displacement -(mu F_n u + eta_t v_t) / k_t, which
-//    holds the dashpot's memory of this step's slip at this point: the next trial
-//    force would be the capped one plus eta_t (v_t - v_t'). The point moves over the
-//    faces from step to step, so v_t - v_t' held the jump w x (r - r') between two
-//    material points and eta_t times it (Table I: eta_t / k_t = 330 steps) turned the
-//    friction at random; the twist's memory eta_t rho^2 w_n came back as
-//    eta_t (rho^2 - rho'^2) w_n with the spin's sign as the patch changed. Measured: a bar
-//    spinning at 190 rad/s, sliding and hopping on the floor spun up to 245 rad/s and
-//    gained half its energy in 0.3 s (tests/contacts/patch_friction_test.cpp). Both
-//    rules keep the force continuous in time while the slip velocity is.
+// The twisting friction of a contact patch (contact_patch.hpp) about n: the tangential
+// springs and dashpots spread over the patch give a spring -k_t rho^2 (twist angle),
+// incremental with memory, and a dashpot -eta_t rho^2 w_n, rho^2 = tr T the patch's
+// second moment about its point, Coulomb-capped at mu F_n rho (the mean lever arm of a
+// ring; within 15 % of a disc's or a strip's). Saturated, the spring keeps the capped
+// torque alone (Cundall and Strack's rule), not eq. (8)'s analogue, the capped torque
+// minus this step's dashpot: rho^2 changes with the patch from step to step, so that
+// memory came back next step as eta_t (rho^2 - rho'^2) w_n, which for a spinning bar
+// exceeded the cap with the spin's sign. Measured: a bar spinning at 190 rad/s, sliding
+// and hopping on the floor spun up to 245 rad/s and gained half its energy in 0.3 s
+// (tests/contacts/patch_friction_test.cpp). The tangential force keeps eq. (8).
 struct PatchTwist {
   double rho2 = 0;    // tr T [m^2]
   double wn = 0;      // spin of a relative to b about n [rad/s]
@@ -117,17 +103,15 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
       const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
       double m_spring = twist->spring - c.kt * rho2 * twist->wn * dt;
       double m_tw = m_spring - c.eta_t * rho2 * twist->wn;
-      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
-      if (s2 > f_max * f_max) {
-        const double scale = f_max / std::sqrt(s2);
-        ft *= scale;
-        m_tw *= scale;
-        d = -ft / c.kt;
+      const double m_max = f_max * std::sqrt(rho2);
+      if (std::abs(m_tw) > m_max) {
+        m_tw = std::copysign(m_max, m_tw);
         m_spring = m_tw;
       }
       twist->spring = m_spring;
       twist->torque = m_tw;
-    } else if (ft2 > f_max * f_max) {
+    }
+    if (ft2 > f_max * f_max) {
       // Eq. (6)-(7): saturate along u_t,cumul; eq. (8), second line: the displacement
       // that reproduces this force, so the force stays continuous when it desaturates.
       const Vec3 u = ft / std::sqrt(ft2);
@@ -142,18 +126,13 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
     const double ft2 = ft.squaredNorm();
     if (twist) {
       const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
+      const double m_max = f_max * std::sqrt(rho2);
       double m_tw = -c.eta_t * rho2 * twist->wn;
-      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
-      if (s2 > f_max * f_max) {
-        const double scale = f_max / std::sqrt(s2);
-        ft *= scale;
-        m_tw *= scale;
-      }
+      if (std::abs(m_tw) > m_max) m_tw = std::copysign(m_max, m_tw);
       twist->spring = 0.0;
       twist->torque = m_tw;
-    } else if (ft2 > f_max * f_max) {
-      ft *= f_max / std::sqrt(ft2);
     }
+    if (ft2 > f_max * f_max) ft *= f_max / std::sqrt(ft2);
     out.force = fn * n + ft;
   }
 

@@ -503,9 +503,8 @@ void System::generic_contacts(NarrowStats& st) {
     // area second moment. Rocking: the normal dashpots give -eta_n S w_rel, S =
     // [n]x T [n]x^T (measured: without it a bar rocked on the floor for ever).
     // Twisting about n (measured: without it a lone cross on the floor kept spinning
-    // at 1.5e-3 rad/s): in the law, under one Coulomb bound with the tangential force
-    // (PatchTwist, kernels/contact_law.hpp). A point contact has T = 0: the paper's
-    // law alone.
+    // at 1.5e-3 rad/s): in the law (PatchTwist, kernels/contact_law.hpp). A point
+    // contact has T = 0: the paper's law alone.
     PatchTwist tw;
     if (c.patch) {
       tw.rho2 = c.moments.trace();

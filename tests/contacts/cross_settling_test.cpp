@@ -61,9 +61,9 @@ TEST(CrossSettling, StackOfSixCrossesComesToRest) {
 TEST(CrossSettling, PileOfSixBarsComesToRest) {
   omp_set_num_threads(1);
   System sys = stack(6, true);
-  // At rest (1e-9 m/s) after 1.9 s; since patches bound friction and twist together
-  // (kernels/contact_law.hpp, PatchTwist) the last rocking of a bar leaning on another
-  // decays over ~0.5 s more than before (then: at rest by 1.4 s).
+  // At rest (1e-9 m/s) by 2.0 s since a patch's saturated twisting spring keeps the
+  // capped torque alone (kernels/contact_law.hpp, PatchTwist): the last rocking of a bar
+  // leaning on another decays over ~0.5 s more than before (then: at rest by 1.4 s).
   run(sys, 2.5);
   const Diagnostics d = sys.diagnostics();
   EXPECT_LT(d.mean_speed, 1e-8);
@@ -100,13 +100,10 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
 // within 2.5 s and be at rest at 2.5 s: the issue's bound, 1e-8 m/s, on the mean and
 // (ten times it) on the fastest cross, checked every 1000 steps over 0.05 s after
 // 0.05 s of grace, so a pile that only passes through a quiet moment fails.
-// Measured with this case since patches bound friction and twist together
-// (kernels/contact_law.hpp, PatchTwist), seeds 1-8: first rest after 0.40 to 1.82 s;
-// seeds 2 and 7 slip once more after that first quiet moment (to 6e-8 and 1e-8 m/s
-// mean) and are at rest for good from 1.95 and 1.24 s; seed 8 still creeps at
-// 5.5e-7 m/s at 3 s (a cross tipping over slowly), an open item of issue 3. Before
-// (separate bounds, eq. (8)'s dashpot memory in a patch's saturated spring, which pumped
-// energy into spinning bars): first rest after 0.30 to 0.88 s for seeds 1-6.
+// Measured with this case since a patch's saturated twisting spring keeps the capped
+// torque alone (kernels/contact_law.hpp, PatchTwist), seeds 1-6: rest after 0.29 to
+// 0.58 s for five; seed 5 still creeps at 2.3e-7 m/s at 2.6 s, an open item of issue 3.
+// Before (eq. (8)'s analogue, which pumped energy into spinning bars): 0.30 to 0.88 s.
 // (A settled 60-cross column stepped on for 1.4 s after rest stays at 5e-13 m/s,
 // the round-off floor.)
 class PouredColumn : public ::testing::TestWithParam<int> {};

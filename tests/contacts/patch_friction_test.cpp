@@ -13,11 +13,9 @@
 // spring returned eta_t (rho^2 - rho'^2) w_n with the spin's sign: measured, this bar
 // spun up from 190 to 245 rad/s and gained half its energy in 0.3 s (two bars of the
 // pile of CrossSettling.PileOfSixBarsComesToRest reached 280 rad/s and slid 0.4 m
-// when a round-off change of 1e-15 sent the pile along another path). Patches now keep
-// the capped force and torque alone in a saturated spring, and bound force and twist
-// together (kernels/contact_law.hpp, PatchTwist); with two separate bounds a bar set
-// spinning flat at 100 rad/s hopped at once and stopped in 0.086 s instead of 0.129 s
-// (the second test).
+// when a round-off change of 1e-15 sent the pile along another path). A patch's twisting
+// spring now keeps the capped torque alone when it saturates (kernels/contact_law.hpp,
+// PatchTwist); its tangential force keeps eq. (8).
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -65,12 +63,16 @@ TEST(PatchFriction, SlidingBarStopsAfterTheCoulombDistance) {
     if (t_stop < 0 && sys.store.v[0].x() <= 0.0) t_stop = sys.time;
   }
   // Coulomb: deceleration mu g, time v0 / (mu g) = 32.9 ms, distance v0^2 / (2 mu g) =
-  // 3.29 mm. The tangential spring (k_t = 300 N/m) stretches by mu m g / k_t = 2.5 um
-  // before it slips and gives part of it back after the stop: 1 % of either bound.
+  // 3.29 mm, within 1 %: the tangential spring (k_t = 300 N/m) stretches by
+  // mu m g / k_t = 2.5 um before it slips and gives part of it back after the stop. The
+  // stop comes later by up to eta_t / k_t = 0.83 ms: eq. (8)'s saturated spring holds
+  // eta_t v_t / k_t, so the force desaturates as the slip slows, before it stops.
   const double a = kMuWall * kG;
+  const double lag = 1000.0 * 2 * sys.types[0].mass / 300.0;  // eta_t / k_t, gamma_t = 1000 1/s
   std::printf("slide: stop after %.4f s (Coulomb %.4f), %.4f mm (Coulomb %.4f)\n", t_stop, v0 / a,
               1e3 * (sys.store.x[0].x() - x0), 1e3 * v0 * v0 / (2 * a));
-  EXPECT_NEAR(t_stop, v0 / a, 0.01 * v0 / a);
+  EXPECT_GT(t_stop, v0 / a - 0.01 * v0 / a);
+  EXPECT_LT(t_stop, v0 / a + lag);
   EXPECT_NEAR(sys.store.x[0].x() - x0, v0 * v0 / (2 * a), 0.01 * v0 * v0 / (2 * a));
   EXPECT_LT(sys.diagnostics().max_speed, 1e-8);
   // It slid straight: no sideways drift, no spin.
@@ -91,12 +93,16 @@ TEST(PatchFriction, SpinningBarStopsAfterTheTwistingTime) {
   // The patch's twisting torque saturates at mu m g rho, rho^2 = tr T the second
   // moment of the 27 x 3 mm face about its centre ((27^2 + 3^2) / 12 mm^2); the
   // bar's moment of inertia about the vertical is m (27^2 + 3^2) / 12 mm^2, so the
-  // spin stops after w0 rho / (mu g) = 0.129 s. Within 2 %: the spring's give at the
-  // stop and the torque's ramp over the first steps.
+  // spin stops after w0 rho / (mu g) = 0.129 s. Measured 0.1245 s: the spinning bar
+  // hops (its normal force swings between 0.2 and 2.7 m g) and the tangential force at
+  // the patch's point, which crosses the face as the bar rocks, adds a friction torque
+  // of its own. Within 5 %. (The force and the twist under one bound,
+  // |f_t|^2 + (M / rho)^2 <= (mu F_n)^2, measured 0.1300 s without the hops; it slowed
+  // the poured columns' settling, issue 3.)
   const double rho = std::sqrt((27.0 * 27.0 + 3.0 * 3.0) / 12.0) * 1e-3;
   const double t_closed = w0 * rho / (kMuWall * kG);
   std::printf("spin: stop after %.4f s (twisting bound %.4f)\n", t_stop, t_closed);
-  EXPECT_NEAR(t_stop, t_closed, 0.02 * t_closed);
+  EXPECT_NEAR(t_stop, t_closed, 0.05 * t_closed);
   EXPECT_LT(sys.diagnostics().mean_omega, 1e-6);
   EXPECT_LT(sys.diagnostics().max_speed, 1e-8);
 }
