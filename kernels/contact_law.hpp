@@ -59,17 +59,30 @@ inline Vec3 rotate_between(const Vec3& from, const Vec3& to, const Vec3& v) {
   return c * v + k.cross(v) + k * (k.dot(v) / (1.0 + c));
 }
 
-// The twisting friction of a contact patch (contact_patch.hpp) about n: the tangential
-// springs and dashpots spread over the patch give a spring -k_t rho^2 (twist angle),
-// incremental with memory, and a dashpot -eta_t rho^2 w_n, rho^2 = tr T the patch's
-// second moment about its point, Coulomb-capped at mu F_n rho (the mean lever arm of a
-// ring; within 15 % of a disc's or a strip's). Saturated, the spring keeps the capped
-// torque alone (Cundall and Strack's rule), not eq. (8)'s analogue, the capped torque
-// minus this step's dashpot: rho^2 changes with the patch from step to step, so that
-// memory came back next step as eta_t (rho^2 - rho'^2) w_n, which for a spinning bar
-// exceeded the cap with the spin's sign. Measured: a bar spinning at 190 rad/s, sliding
-// and hopping on the floor spun up to 245 rad/s and gained half its energy in 0.3 s
-// (tests/contacts/patch_friction_test.cpp). The tangential force keeps eq. (8).
+// The friction of a contact patch (contact_patch.hpp): the tangential force and the
+// twisting torque about n of a face pressed on a face.
+//  - Twist: the tangential springs and dashpots spread over the patch give a spring
+//    -k_t rho^2 (twist angle), incremental with memory, and a dashpot -eta_t rho^2 w_n,
+//    rho^2 = tr T the patch's second moment about its point.
+//  - One Coulomb bound for both, |f_t|^2 + (M / rho)^2 <= (mu F_n)^2 (the elliptic
+//    approximation of a sliding patch's limit surface, Howe and Cutkosky 1996): the
+//    trial pair (f_t, M / rho) is scaled onto it. A patch's point is the centroid of the
+//    penetration, which for a face resting on a face (overlap ~3e-9 m) crosses the
+//    whole face as the face tilts by 1e-7 rad; with two separate bounds a spinning bar's
+//    slip at that point, w x r, drew the full mu F_n in a direction that flips as the
+//    point crosses the centre, a rocking torque with an infinite gain: measured, a bar
+//    set spinning flat on the floor at 100 rad/s hopped at once (normal force between
+//    0.2 and 2.7 m g) and stopped in 0.1245 s instead of the twisting law's 0.1289 s.
+//    Under one bound a pure spin takes the whole bound as torque, a pure slide as force,
+//    and the force of a spinning patch grows from zero with |r| / rho.
+//  - Saturated, the twisting spring keeps the capped torque alone (Cundall and Strack's
+//    rule), not eq. (8)'s analogue, the capped torque minus this step's dashpot: rho^2
+//    changes with the patch from step to step, so that memory came back next step as
+//    eta_t (rho^2 - rho'^2) w_n, which for a spinning bar exceeded the cap with the
+//    spin's sign. Measured: a bar spinning at 190 rad/s, sliding and hopping on the floor
+//    spun up to 245 rad/s and gained half its energy in 0.3 s
+//    (tests/contacts/patch_friction_test.cpp). The tangential spring keeps eq. (8)'s
+//    displacement for the scaled force, -(f_t + eta_t v_t) / k_t.
 struct PatchTwist {
   double rho2 = 0;    // tr T [m^2]
   double wn = 0;      // spin of a relative to b about n [rad/s]
@@ -103,15 +116,17 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
       const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
       double m_spring = twist->spring - c.kt * rho2 * twist->wn * dt;
       double m_tw = m_spring - c.eta_t * rho2 * twist->wn;
-      const double m_max = f_max * std::sqrt(rho2);
-      if (std::abs(m_tw) > m_max) {
-        m_tw = std::copysign(m_max, m_tw);
+      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
+      if (s2 > f_max * f_max) {
+        const double scale = f_max / std::sqrt(s2);
+        ft *= scale;
+        m_tw *= scale;
+        d = (-ft - c.eta_t * vt) / c.kt;
         m_spring = m_tw;
       }
       twist->spring = m_spring;
       twist->torque = m_tw;
-    }
-    if (ft2 > f_max * f_max) {
+    } else if (ft2 > f_max * f_max) {
       // Eq. (6)-(7): saturate along u_t,cumul; eq. (8), second line: the displacement
       // that reproduces this force, so the force stays continuous when it desaturates.
       const Vec3 u = ft / std::sqrt(ft2);
@@ -126,13 +141,18 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
     const double ft2 = ft.squaredNorm();
     if (twist) {
       const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
-      const double m_max = f_max * std::sqrt(rho2);
       double m_tw = -c.eta_t * rho2 * twist->wn;
-      if (std::abs(m_tw) > m_max) m_tw = std::copysign(m_max, m_tw);
+      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
+      if (s2 > f_max * f_max) {
+        const double scale = f_max / std::sqrt(s2);
+        ft *= scale;
+        m_tw *= scale;
+      }
       twist->spring = 0.0;
       twist->torque = m_tw;
+    } else if (ft2 > f_max * f_max) {
+      ft *= f_max / std::sqrt(ft2);
     }
-    if (ft2 > f_max * f_max) ft *= f_max / std::sqrt(ft2);
     out.force = fn * n + ft;
   }
 

@@ -14,8 +14,8 @@
 // spun up from 190 to 245 rad/s and gained half its energy in 0.3 s (two bars of the
 // pile of CrossSettling.PileOfSixBarsComesToRest reached 280 rad/s and slid 0.4 m
 // when a round-off change of 1e-15 sent the pile along another path). A patch's twisting
-// spring now keeps the capped torque alone when it saturates (kernels/contact_law.hpp,
-// PatchTwist); its tangential force keeps eq. (8).
+// spring now keeps the capped torque alone when it saturates, and the patch's force and
+// twisting torque share one Coulomb bound (kernels/contact_law.hpp, PatchTwist).
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -93,16 +93,14 @@ TEST(PatchFriction, SpinningBarStopsAfterTheTwistingTime) {
   // The patch's twisting torque saturates at mu m g rho, rho^2 = tr T the second
   // moment of the 27 x 3 mm face about its centre ((27^2 + 3^2) / 12 mm^2); the
   // bar's moment of inertia about the vertical is m (27^2 + 3^2) / 12 mm^2, so the
-  // spin stops after w0 rho / (mu g) = 0.129 s. Measured 0.1245 s: the spinning bar
-  // hops (its normal force swings between 0.2 and 2.7 m g) and the tangential force at
-  // the patch's point, which crosses the face as the bar rocks, adds a friction torque
-  // of its own. Within 5 %. (The force and the twist under one bound,
-  // |f_t|^2 + (M / rho)^2 <= (mu F_n)^2, measured 0.1300 s without the hops; it slowed
-  // the poured columns' settling, issue 3.)
+  // spin stops after w0 rho / (mu g) = 0.129 s. Within 2 %: the spring's give at the
+  // stop and the torque's ramp over the first steps. (With two separate bounds for force
+  // and twist the spinning bar hopped, its normal force between 0.2 and 2.7 m g, and
+  // stopped after 0.1245 s: kernels/contact_law.hpp.)
   const double rho = std::sqrt((27.0 * 27.0 + 3.0 * 3.0) / 12.0) * 1e-3;
   const double t_closed = w0 * rho / (kMuWall * kG);
   std::printf("spin: stop after %.4f s (twisting bound %.4f)\n", t_stop, t_closed);
-  EXPECT_NEAR(t_stop, t_closed, 0.05 * t_closed);
+  EXPECT_NEAR(t_stop, t_closed, 0.02 * t_closed);
   EXPECT_LT(sys.diagnostics().mean_omega, 1e-6);
   EXPECT_LT(sys.diagnostics().max_speed, 1e-8);
 }

@@ -238,16 +238,17 @@ TEST(ContactLaw, NoMemoryHasNoSpring) {
   EXPECT_NEAR(o.force.x(), -c.mu * c.kn * delta, 1e-15);
 }
 
-// A contact patch's twist (PatchTwist): spring -k_t rho^2 w_n dt per step and dashpot
-// -eta_t rho^2 w_n, capped at mu F_n rho; saturated, the spring keeps the capped torque
-// (not the capped torque minus the dashpot); the tangential force keeps eq. (8).
-// Exact to round-off.
-TEST(ContactLaw, PatchTwistSaturatesAtMuFnRhoAndKeepsTheCappedTorque) {
+// A contact patch (PatchTwist): the tangential force and the twisting torque under one
+// bound, |f_t|^2 + (M / rho)^2 <= (mu F_n)^2. A pure spin takes the whole bound as a
+// torque -mu F_n rho sign(w_n) and no force; saturated, the twisting spring keeps the
+// capped torque and the tangential spring eq. (8)'s displacement for the scaled force,
+// -(f_t + eta_t v_t) / k_t. Exact to round-off.
+TEST(ContactLaw, PatchSpinAndSlideShareOneCoulombBound) {
   const ContactCoeffs c = coeffs();
   const double delta = 1e-6, rho2 = 4e-6;  // rho = 2 mm
   const double fmax = c.mu * c.kn * delta;
   const double m_cap = fmax * std::sqrt(rho2);
-  // Pure spin at 50 rad/s: the dashpot, eta_t rho^2 w_n = 4e-6 N m, is below the cap
+  // Pure spin at 50 rad/s: the dashpot, eta_t rho^2 w_n = 4e-6 N m, is below the bound
   // mu F_n rho = 1e-4 N m; 1000 steps of the spring, k_t rho^2 w_n dt each, pass it.
   ContactHistory h = fresh(kN);
   PatchTwist tw;
@@ -268,8 +269,8 @@ TEST(ContactLaw, PatchTwistSaturatesAtMuFnRhoAndKeepsTheCappedTorque) {
   contact_force<true, false>(c, kN, delta, Vec3::Zero(), Vec3(0, 0, 0.1), 0, kDt, h2, &t2);
   EXPECT_DOUBLE_EQ(t2.spring, -c.kt * rho2 * 0.1 * kDt);
   EXPECT_DOUBLE_EQ(t2.torque, t2.spring - c.eta_t * rho2 * 0.1);
-  // Slide and spin at once, both past their caps: each on its own cap; the tangential
-  // spring is eq. (8)'s, the twist spring the capped torque.
+  // Slide and spin at once, past the bound (trial 0.07 N and 8.6e-5 N m): on the bound,
+  // along the trial (f*, M* / rho).
   PatchTwist t3;
   t3.rho2 = rho2;
   t3.wn = 20.0;
@@ -277,18 +278,17 @@ TEST(ContactLaw, PatchTwistSaturatesAtMuFnRhoAndKeepsTheCappedTorque) {
   ContactHistory h3 = fresh(kN);
   h3.delta_t = Vec3(-0.9 * fmax / c.kt, 0, 0);
   const Vec3 vt(-0.5, 0.0, 0);
+  const Vec3 f_trial = -c.kt * (h3.delta_t + vt * kDt) - c.eta_t * vt;
+  const double m_trial = t3.spring - c.kt * rho2 * t3.wn * kDt - c.eta_t * rho2 * t3.wn;
   const ContactForceOut o3 =
       contact_force<true, false>(c, kN, delta, vt, Vec3(0, 0, t3.wn), 0, kDt, h3, &t3);
   const Vec3 ft = o3.force - o3.fn * kN;
-  EXPECT_NEAR(ft.x(), fmax, 1e-12 * fmax);
-  EXPECT_NEAR((h3.delta_t - (-ft - c.eta_t * vt) / c.kt).norm(), 0.0, 1e-12 * fmax / c.kt);
-  // 0.9 m_cap - k_t rho^2 w_n dt - eta_t rho^2 w_n = 8.6e-5 N m: below the cap, so the
-  // spring goes on; one more step at 2000 rad/s saturates it with the spin's opposite sign.
-  EXPECT_DOUBLE_EQ(t3.torque, 0.9 * m_cap - c.kt * rho2 * 20.0 * kDt - c.eta_t * rho2 * 20.0);
-  t3.wn = 2000.0;
-  contact_force<true, false>(c, kN, delta, vt, Vec3(0, 0, t3.wn), 0, kDt, h3, &t3);
-  EXPECT_NEAR(t3.torque, -m_cap, 1e-12 * m_cap);
+  EXPECT_NEAR(ft.squaredNorm() + t3.torque * t3.torque / rho2, fmax * fmax, 1e-12 * fmax * fmax);
+  const double scale = fmax / std::sqrt(f_trial.squaredNorm() + m_trial * m_trial / rho2);
+  EXPECT_NEAR(ft.x(), scale * f_trial.x(), 1e-12 * fmax);
+  EXPECT_NEAR(t3.torque, scale * m_trial, 1e-12 * m_cap);
   EXPECT_EQ(t3.spring, t3.torque);
+  EXPECT_NEAR((h3.delta_t - (-ft - c.eta_t * vt) / c.kt).norm(), 0.0, 1e-12 * fmax / c.kt);
 }
 
 // (A2)-(A5): under a constant relative spin the spring torque grows by -k_r w dt per
