@@ -48,3 +48,8 @@ if(TANGLE_BUILD_TESTS)
     COMMAND checkpoint_bench --quick --dir ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_quick)
   set_tests_properties(bench.checkpoint_quick PROPERTIES FAIL_REGULAR_EXPRESSION "DIFFERS")
 endif()
+
+# --- LIGGGHTS comparison (issue 2) ---
+# writes BM_Step's settled 10^4-sphere packing as a LIGGGHTS case (scripts/liggghts_compare)
+add_executable(liggghts_export liggghts_export.cpp)
+target_link_libraries(liggghts_export PRIVATE tangle_bench_packings)
