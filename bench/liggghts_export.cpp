@@ -13,6 +13,7 @@
 // step and its neighbour skin, then 500 steps to warm up and STEPS (default 3000) timed.
 // LIGGGHTS prints "Loop time of T on P procs for STEPS steps": T / (STEPS x N) is the
 // cost per particle-step. TANGLE_BENCH_CACHE: as for the benchmarks.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
@@ -30,7 +31,15 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string dir = argv[1];
-  const long steps = argc > 2 ? std::atol(argv[2]) : 3000;
+  long steps = 3000;
+  if (argc > 2) {
+    char* end = nullptr;
+    steps = std::strtol(argv[2], &end, 10);
+    if (end == argv[2] || *end != '\0' || steps <= 0) {
+      std::fprintf(stderr, "liggghts_export: STEPS must be a positive integer, got '%s'\n", argv[2]);
+      return 2;
+    }
+  }
   auto p = bench::make_packing(bench::Shape::Sphere, bench::kBase);
   const System& s = p->sys;
   const ParticleType& t = s.types[0];

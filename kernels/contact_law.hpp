@@ -90,6 +90,18 @@ struct PatchTwist {
   double torque = 0;  // out: the twisting torque on a about n [N m]
 };
 
+// Scales the trial pair (ft, m / rho) onto |f_t|^2 + (M / rho)^2 <= f_max^2; ft2 is
+// |ft|^2, rho2 >= 0 (rho2 = 0: no twist, the plain Coulomb cap on ft). Returns whether
+// it was past the bound.
+inline bool patch_bound(Vec3& ft, double ft2, double& m, double rho2, double f_max) {
+  const double s2 = ft2 + (rho2 > 0.0 ? m * m / rho2 : 0.0);
+  if (!(s2 > f_max * f_max)) return false;
+  const double scale = f_max / std::sqrt(s2);
+  ft *= scale;
+  m *= scale;
+  return true;
+}
+
 // One evaluation of the law. delta_n > 0 is the overlap [m], r_eff the reduced radius
 // R_ij used by the rolling saturation (A5), dt the time step. History is
 // ContactHistory, or TangentialHistory when Rolling is off (it has no m_k).
@@ -113,14 +125,10 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
     Vec3 ft = -c.kt * d - c.eta_t * vt;  // eq. (6) before saturation
     const double ft2 = ft.squaredNorm();
     if (twist) {
-      const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
+      const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;  // NaN or negative: no twist
       double m_spring = twist->spring - c.kt * rho2 * twist->wn * dt;
       double m_tw = m_spring - c.eta_t * rho2 * twist->wn;
-      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
-      if (s2 > f_max * f_max) {
-        const double scale = f_max / std::sqrt(s2);
-        ft *= scale;
-        m_tw *= scale;
+      if (patch_bound(ft, ft2, m_tw, rho2, f_max)) {
         d = (-ft - c.eta_t * vt) / c.kt;
         m_spring = m_tw;
       }
@@ -140,14 +148,9 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
     Vec3 ft = -c.eta_t * vt;
     const double ft2 = ft.squaredNorm();
     if (twist) {
-      const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;
+      const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;  // NaN or negative: no twist
       double m_tw = -c.eta_t * rho2 * twist->wn;
-      const double s2 = ft2 + (rho2 > 0.0 ? m_tw * m_tw / rho2 : 0.0);
-      if (s2 > f_max * f_max) {
-        const double scale = f_max / std::sqrt(s2);
-        ft *= scale;
-        m_tw *= scale;
-      }
+      patch_bound(ft, ft2, m_tw, rho2, f_max);
       twist->spring = 0.0;
       twist->torque = m_tw;
     } else if (ft2 > f_max * f_max) {
