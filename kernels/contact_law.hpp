@@ -31,8 +31,9 @@ struct ContactHistory {
   Vec3 delta_t = Vec3::Zero();  // cumulative tangential displacement [m], eq. (8)
   Vec3 n_prev = Vec3::Zero();   // last step's normal, to build q_rot
   Vec3 m_k = Vec3::Zero();      // spring part of the rolling torque [N m], eq. (A2)
+  double rho2 = 0.0;            // a patch's second moment at the last step [m^2] (PatchTwist)
 };
-static_assert(sizeof(ContactHistory) == 72, "ContactHistory: three Vec3, no padding");
+static_assert(sizeof(ContactHistory) == 80, "ContactHistory: three Vec3 and a double");
 
 // The history of a contact without rolling friction (sphere pairs of a system with
 // mu_r = 0, ContactSet's lean rows): ContactHistory without the rolling slot m_k.
@@ -83,10 +84,22 @@ inline Vec3 rotate_between(const Vec3& from, const Vec3& to, const Vec3& v) {
 //    spun up to 245 rad/s and gained half its energy in 0.3 s
 //    (tests/contacts/patch_friction_test.cpp). The tangential spring keeps eq. (8)'s
 //    displacement for the scaled force, -(f_t + eta_t v_t) / k_t.
+//  - A patch that shrinks takes its springs' torque with it: last step's spring torque is
+//    scaled by rho^2 / rho'^2 when rho^2 < rho'^2 (the springs that left the patch carried
+//    their share), and kept when the patch grows (the new springs join unstretched). Kept
+//    as it was, a torque M held by a shrinking patch stores M^2 / (2 k_t rho^2), more
+//    energy than the twist put in: a rocking patch whose rho^2 swings at every rock
+//    (the patch's point crosses the face, above) pumped that into the pile. Measured: a
+//    30-cross poured column (seed 8 of tests/contacts/cross_settling_test.cpp) crept at
+//    1e-8 to 7e-8 m/s for ever with the torque kept; with the scaling it rests at 0.46 s
+//    and stays at 6e-13 m/s. Under this rule the spring's energy M^2 / (2 k_t rho^2)
+//    never grows when rho^2 changes: it shrinks by rho^2 / rho'^2 with the patch, and
+//    falls when the patch grows.
 struct PatchTwist {
   double rho2 = 0;    // tr T [m^2]
   double wn = 0;      // spin of a relative to b about n [rad/s]
   double spring = 0;  // in: last step's spring torque about n; out: this step's [N m]
+  double rho2_prev = 0;  // in: last step's rho2 (0: not known, no scaling)
   double torque = 0;  // out: the twisting torque on a about n [N m]
 };
 
@@ -126,7 +139,9 @@ inline ContactForceOut contact_force(const ContactCoeffs& c, const Vec3& n, doub
     const double ft2 = ft.squaredNorm();
     if (twist) {
       const double rho2 = twist->rho2 > 0.0 ? twist->rho2 : 0.0;  // NaN or negative: no twist
-      double m_spring = twist->spring - c.kt * rho2 * twist->wn * dt;
+      double m_prev = twist->spring;
+      if (rho2 < twist->rho2_prev) m_prev *= rho2 / twist->rho2_prev;
+      double m_spring = m_prev - c.kt * rho2 * twist->wn * dt;
       double m_tw = m_spring - c.eta_t * rho2 * twist->wn;
       if (patch_bound(ft, ft2, m_tw, rho2, f_max)) {
         d = (-ft - c.eta_t * vt) / c.kt;

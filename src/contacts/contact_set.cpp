@@ -341,7 +341,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
       if (!lean) pair_simplex[k] = r.simplex;
       if (!r.active) continue;
       if (layout == RowLayout::Lean) sphere_hist[k] = TangentialHistory{r.h.delta_t, r.h.n_prev};
-      else if (layout == RowLayout::Piece) piece_hist[k] = PieceHistory{r.h.delta_t, r.h.n_prev, r.twist_value()};
+      else if (layout == RowLayout::Piece) piece_hist[k] = PieceHistory{r.h.delta_t, r.h.n_prev, r.twist_value(), r.h.rho2};
       else pair_hist[k] = r.h;
     } else if (c < nks) {
       const TangentialHistory& h = spheres[c - nk].h;
@@ -354,7 +354,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
       if (!r.active) continue;
       if (layout == RowLayout::Lean) sphere_hist[k] = TangentialHistory{r.h.delta_t, r.h.n_prev};
       else if (layout == RowLayout::Piece) piece_hist[k] = r.h;
-      else pair_hist[k] = ContactHistory{r.h.delta_t, r.h.n_prev, r.h.twist * r.h.n_prev};
+      else pair_hist[k] = ContactHistory{r.h.delta_t, r.h.n_prev, r.h.twist * r.h.n_prev, r.h.rho2};
     }
     pair_active[k] = 1;
   }

@@ -49,13 +49,14 @@ static_assert(sizeof(WallContact) == 8);
 // patches is fixed by its pieces' kinds (two boxes, or a box and a wall), so the step
 // before a read was a patch step of that row (or the contact is new, m_k zero). The
 // scalar kept is m_k . n_prev, formed where m_k was (the same operations, so the same
-// bits as the Vec3): 56 B, not 72.
+// bits as the Vec3): 64 B, not 80.
 struct PieceHistory {
   Vec3 delta_t = Vec3::Zero();  // as ContactHistory::delta_t
   Vec3 n_prev = Vec3::Zero();   // as ContactHistory::n_prev
   double twist = 0.0;           // m_k . n_prev: the patch's twisting spring [N m]
+  double rho2 = 0.0;            // as ContactHistory::rho2
 };
-static_assert(sizeof(PieceHistory) == 56, "PieceHistory: two Vec3 and a double");
+static_assert(sizeof(PieceHistory) == 64, "PieceHistory: two Vec3 and two doubles");
 
 // History of one contact stored with its stable key, for the carry across a rebuild
 // and for checkpoints. For a wall contact, id_b is the wall index and kWallFlag is set
@@ -85,7 +86,7 @@ struct PieceCarry {
   std::uint32_t simplex;
   PieceHistory h;
 };
-static_assert(sizeof(PieceCarry) == 72);
+static_assert(sizeof(PieceCarry) == 80);
 
 // The carry of a touching sphere pair in the lean layout (pieces 0, no simplex, no
 // rolling slot): 56 B where a KeyedHistory takes 104.
@@ -254,7 +255,7 @@ class ContactSet {
         return ContactHistory{sphere_hist[k].delta_t, sphere_hist[k].n_prev, Vec3::Zero()};
       case RowLayout::Piece:
         return ContactHistory{piece_hist[k].delta_t, piece_hist[k].n_prev,
-                              piece_hist[k].twist * piece_hist[k].n_prev};
+                              piece_hist[k].twist * piece_hist[k].n_prev, piece_hist[k].rho2};
       default: return pair_hist[k];
     }
   }

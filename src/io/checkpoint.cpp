@@ -21,7 +21,7 @@ namespace tangle {
 namespace fs = std::filesystem;
 
 // A new field of these structs must be added to the checkpoint (write and load below).
-static_assert(sizeof(KeyedHistory) == 104, "KeyedHistory changed: update io/checkpoint.cpp");
+static_assert(sizeof(KeyedHistory) == 112, "KeyedHistory changed: update io/checkpoint.cpp");
 static_assert(sizeof(NarrowStats) == 7 * 8, "NarrowStats changed: update io/checkpoint.cpp");
 static_assert(sizeof(SimParams) == 8 + 24 + 8 + 8 + 8, "SimParams changed: update io/checkpoint.cpp");
 
@@ -299,6 +299,10 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     // what version 1's build read from m_k at the next step.
     if (L.info.version >= 2)
       read_column<double>(h, "twist", L.history, [](KeyedHistory& r, double v) { r.twist = v; });
+    // Versions 1 and 2 have no rho2 column: 0, "not known", which the first step of a
+    // patch reads as "no shrink to scale the twisting spring by" (PatchTwist::rho2_prev).
+    if (L.info.version >= 3)
+      read_column<double>(h, "rho2", L.history, [](KeyedHistory& r, double v) { r.h.rho2 = v; });
     t_read += seconds_since(t1);
     auto known = [&](std::uint32_t id) {
       return id < L.store.index_of_id.size() && L.store.index_of_id[id] != ~0u;
@@ -308,7 +312,8 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
       return known(r.id_a) && (wall ? r.id_b < L.info.walls : known(r.id_b));
     };
     auto values_finite = [](const KeyedHistory& r) {
-      return finite(r.h.delta_t) && finite(r.h.n_prev) && finite(r.h.m_k) && std::isfinite(r.twist_value());
+      return finite(r.h.delta_t) && finite(r.h.n_prev) && finite(r.h.m_k) && std::isfinite(r.twist_value()) &&
+             std::isfinite(r.h.rho2) && r.h.rho2 >= 0.0;
     };
     const std::size_t k = first_failing(m, [&](std::size_t j) {
       return names_known(L.history[j]) && values_finite(L.history[j]);
@@ -316,7 +321,7 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     if (k < m && !names_known(L.history[k]))
       bad(path, fmt::format("history row {}: contact ({}, {}) names a particle or wall that does "
                             "not exist", k, L.history[k].id_a, L.history[k].id_b));
-    if (k < m) bad(path, fmt::format("history row {}: a value is not finite", k));
+    if (k < m) bad(path, fmt::format("history row {}: a value is not finite (or rho2 is negative)", k));
 
     // Walls.
     const h5::Group w = f.group("walls");
@@ -445,6 +450,7 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
         write_column<std::uint32_t>(h, "simplex", hist, [](const KeyedHistory& r) { return r.simplex; });
         write_column<std::uint8_t>(h, "active", hist, [](const KeyedHistory& r) { return r.active ? 1 : 0; });
         write_column<double>(h, "twist", hist, [](const KeyedHistory& r) { return r.twist_value(); });
+        write_column<double>(h, "rho2", hist, [](const KeyedHistory& r) { return r.h.rho2; });
       }
       {
         const h5::Group w = f.create_group("walls");

@@ -510,6 +510,7 @@ void System::generic_contacts(NarrowStats& st) {
       tw.rho2 = c.moments.trace();
       tw.wn = w_rel.dot(c.normal);
       tw.spring = twist_prev;
+      tw.rho2_prev = h.rho2;
     }
     const ContactForceOut fo = contact_force<Memory, Rolling>(
         coef, c.normal, c.delta, v_rel, w_rel, r_eff, dt, h, c.patch ? &tw : nullptr);
@@ -529,6 +530,7 @@ void System::generic_contacts(NarrowStats& st) {
         }
       }
       torque += tw.torque * n;
+      h.rho2 = tw.rho2 > 0.0 ? tw.rho2 : 0.0;
     }
     // A duplicate's share (merge weights above): the history evolves unscaled, the
     // outputs carry the share.

@@ -94,19 +94,20 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
 // seeds (a single seed passed or failed on round-off: before the split faces of
 // contact_patch.hpp, 3 of 6 seeds still crept at 1e-6 to 1e-5 m/s after 1.5 s, two
 // crosses leaning face to face on each other). The pile must reach rest (1e-9 m/s)
-// within 3 s and be at rest at 3 s: the issue's bound, 1e-8 m/s, on the mean and (ten
-// times it) on the fastest cross, checked every 1000 steps over 0.05 s after 0.05 s of
-// grace, so a pile that only passes through a quiet moment fails.
-// Measured with this case since patches bound force and twist together and keep no
-// dashpot memory in the twisting spring (kernels/contact_law.hpp, PatchTwist), seeds 1-8:
-// at rest for good after 0.36 to 0.59 s for seeds 2 and 4-7, 1.76 s for seed 3 and
-// 2.82 s for seed 1, where a cross standing upright on two arm ends by the wall rocks
-// and topples at 2.6 s (a slender block rocks for long: Housner's rocking restitution
-// for this one, half-width 1.5 mm over height 10.2 mm, is 0.97); seed 8 still creeps at
-// 2.5e-8 m/s at 3 s. Before (the twisting spring's dashpot memory, which pumped energy
-// into spinning bars): 0.30 to 0.88 s for seeds 1-6.
-// (A settled 60-cross column stepped on for 1.4 s after rest stays at 5e-13 m/s,
-// the round-off floor.)
+// within 5 s and be at rest at max(rest, 3 s) + 0.05 s of grace: the issue's bound,
+// 1e-8 m/s, on the mean and (ten times it) on the fastest cross, checked every 1000
+// steps over 0.05 s, so a pile that only passes through a quiet moment fails.
+// Measured with this case since a shrinking patch scales its twisting spring
+// (kernels/contact_law.hpp, PatchTwist), seeds 1-12: at rest for good after 0.40 to
+// 0.74 s for 9 seeds, 1.57 and 1.67 s for seeds 5 and 10, and 4.18 s for seed 3, where
+// one cross, lying on an arm end on the floor and across a neighbour's arm, rocks from
+// edge to edge of its arm's face from 0.6 s on, losing 3.5 % of its kinetic energy per
+// 0.1 s, and stops in finite time as a rocking block does (Housner); then 9e-14 to
+// 5.6e-12 m/s. Before, with the torque of a shrinking patch kept whole (seeds 1-8): seed
+// 8 crept at 1e-8 to 7e-8 m/s for ever (two crosses leaning on each other, the
+// springs' energy M^2 / (2 k_t rho^2) rising as their patches shrank at each rock), the
+// others at rest after 0.36 to 2.82 s. (A settled 60-cross column stepped on for 1.4 s
+// after rest stays at 5e-13 m/s, the round-off floor.)
 class PouredColumn : public ::testing::TestWithParam<int> {};
 
 TEST_P(PouredColumn, ThirtyCrossesComeToRestAndStay) {
@@ -140,7 +141,7 @@ band = 0.04
 
 [settle]
 rest_speed = 1e-9
-t_max = 3.0
+t_max = 5.0
 )";
   CaseConfig c = load_case(file.string());
   c.output_dir = (dir / "run").string();

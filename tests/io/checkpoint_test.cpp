@@ -303,6 +303,32 @@ TEST(Checkpoint, FlippedByteInADatasetIsRefused) {
   EXPECT_TRUE(latest_valid_checkpoint(dir).empty());
 }
 
+// Version 2 has no history/rho2 column: read as 0, "not known" (the first step of a
+// patch then does not scale its twisting spring), everything else as written.
+TEST(Checkpoint, Version2IsRead) {
+  const fs::path dir = temp_dir("version2");
+  const fs::path p = dir / "ckpt_000001.h5";
+  const System& src = cross_run();
+  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
+  {
+    h5::File f = h5::File::open(p, true);
+    f.set_attr("version", std::int64_t{2});
+    f.close();
+  }
+  std::vector<KeyedHistory> expected = src.history();
+  std::size_t patches = 0;
+  for (KeyedHistory& h : expected) {
+    patches += h.h.rho2 > 0.0;
+    h.h.rho2 = 0.0;
+  }
+  EXPECT_GT(patches, 0u);  // the written file had rho2 to leave out
+  System dst = cross_case();
+  RunState back;
+  const std::vector<KeyedHistory> carry = read_checkpoint(p, dst, back);
+  EXPECT_TRUE(same_store(src.store, dst.store));
+  EXPECT_TRUE(same_history(sorted(expected), sorted(carry)));
+}
+
 // Version 1 has no history/twist column (its build kept the twist spring in m_k): the
 // twist is m_k . n_prev, what that build read from m_k at the next step.
 TEST(Checkpoint, Version1IsRead) {
@@ -382,7 +408,7 @@ TEST(Checkpoint, Describe) {
   const fs::path dir = temp_dir("describe");
   const fs::path p = good_checkpoint(dir, "ckpt_000007.h5");
   const std::string d = describe_h5(p);
-  EXPECT_NE(d.find("tangle-checkpoint version 2"), std::string::npos) << d;
+  EXPECT_NE(d.find("tangle-checkpoint version 3"), std::string::npos) << d;
   EXPECT_NE(d.find("N         12"), std::string::npos) << d;
   EXPECT_NE(d.find("phase     run"), std::string::npos) << d;
   EXPECT_NE(d.find("c.toml"), std::string::npos) << d;

@@ -295,6 +295,47 @@ TEST(ContactLaw, PatchSpinAndSlideShareOneCoulombBound) {
 // step, with the damping -eta_r w added while unsaturated; once |M_k| reaches M_max
 // = mu_r R_ij F_n it stays there, along -w, with no damping (A3). Tolerance 1e-14
 // relative on the saturated value, 1e-12 on the accumulated spring.
+// A patch's twisting spring does no net work on the bodies over a cycle in which the
+// patch shrinks and grows back: twist by theta on the large patch (rho^2 = R), shrink to
+// r, twist back by theta, grow back. A spring that kept its torque through the shrink
+// returned 1/2 k_t (R - r) theta^2 more than it took (the pump of the rocking pile, see
+// PatchTwist); scaled with the patch it returns 1/2 k_t r theta^2 of the
+// 1/2 k_t R theta^2 it took and keeps no torque at the end. The spring's work on a,
+// sum of M w_n dt, is exact to the O(1/n) of n steps a phase; tolerance 2 % of the
+// cycle's terms. Unsaturated throughout (M stays below half of mu F_n rho).
+TEST(ContactLaw, PatchTwistGainsNoEnergyWhenThePatchShrinks) {
+  const ContactCoeffs c = coeffs();
+  const double delta = 1e-5, big = 4e-6, small = 1e-6;
+  const double theta = 1e-4;
+  const int n = 200;
+  const double wn = theta / (n * kDt);
+  ContactHistory h = fresh(kN);
+  PatchTwist tw;
+  double work = 0.0, rho2_prev = 0.0;
+  auto phase = [&](double rho2, double w, int steps) {
+    for (int s = 0; s < steps; ++s) {
+      tw.rho2 = rho2;
+      tw.rho2_prev = rho2_prev;
+      tw.wn = w;
+      contact_force<true, false>(c, kN, delta, Vec3::Zero(), Vec3(0, 0, w), 0, kDt, h, &tw);
+      work += tw.spring * w * kDt;
+      rho2_prev = rho2;
+      EXPECT_LT(std::abs(tw.torque), 0.5 * c.mu * c.kn * delta * std::sqrt(rho2));
+    }
+  };
+  phase(big, wn, n);
+  const double m_twisted = tw.spring;
+  EXPECT_NEAR(m_twisted, -c.kt * big * theta, 1e-9 * c.kt * big * theta);
+  phase(small, 0.0, 1);  // the shrink: the springs that left take 3/4 of the torque
+  EXPECT_NEAR(tw.spring, m_twisted * small / big, 1e-12 * std::abs(m_twisted));
+  phase(small, -wn, n);
+  phase(big, 0.0, 1);  // the growth: new springs unstretched, the torque kept
+  const double in = 0.5 * c.kt * big * theta * theta, out = 0.5 * c.kt * small * theta * theta;
+  EXPECT_NEAR(work, out - in, 0.02 * in);
+  EXPECT_LT(work, 0.0);
+  EXPECT_LT(std::abs(tw.spring), 1e-9 * std::abs(m_twisted));
+}
+
 TEST(ContactLaw, RollingTorqueSaturatesAtMuRRFn) {
   const ContactCoeffs c = coeffs();
   const double delta = 1e-6, r_eff = 1.5e-3;
