@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <vector>
 
 #include "solver/scenes.hpp"
 #include "support/floor.hpp"
@@ -127,6 +128,82 @@ TEST(PatchFriction, SpinningSlidingHoppingBarNeverGainsEnergyAndStops) {
   EXPECT_LT(d.max_speed, 1e-8);
   EXPECT_LT(d.mean_omega, 1e-6);
   EXPECT_EQ(d.wall_contacts, 1u);
+}
+
+// The same bar standing on its 2 x 3 mm end, tilted by 0.05 rad about its 2 mm axis and
+// let go with a slow spin about its long axis: it rocks from edge to edge of the end
+// face, whose patch swings at every rock between a sliver along one edge and the whole
+// face, while the twisting spring holds the spin's twist. A rocking block: half-width
+// 1.5 mm, half-height 13.5 mm, slenderness alpha = atan(1.5 / 13.5) = 0.111 rad (above
+// the tilt, so it falls back). Checked: the mechanical energy never rises above its
+// start by more than the contact's elastic store (1e-9 J), it rocks, and it comes to
+// rest standing. Measured: it gives up m g (R cos(alpha - tilt) - R cos(alpha)) =
+// 7.11e-8 J (R = 13.58 mm: the closed form, 7.1e-8 J), rests (1e-9 m/s) after 0.583 s,
+// and keeps 0.76-0.83 of its rocking energy per impact over the first five, 0.63-0.73
+// over the next three. Housner's ratio for a rigid block, (1 - 3/2 sin^2 alpha)^2, is
+// 0.963: the patch's dashpots take five times more per impact than a rigid block's
+// plastic impact does (not yet traced; a slender cross on two arm ends, point contacts,
+// keeps about 0.98 per impact: docs/validation.md). The same with the twisting spring's
+// torque kept whole when the patch shrinks (the pump of kernels/contact_law.hpp,
+// PatchTwist): the same figures, at rest at 1.4e-12 m/s: this test does not tell the
+// two apart (ContactLaw.PatchTwistGainsNoEnergyWhenThePatchShrinks and the poured
+// columns do).
+TEST(PatchFriction, RockingSpinningBarGainsNoEnergyAndComesToRest) {
+  omp_set_num_threads(1);
+  System sys;
+  use_paper_crosses(sys);
+  sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
+  test::floor_only(sys);
+  // The arm's long axis (body x) vertical, then tilted about the 2 mm axis (body y).
+  const double tilt = 0.05;
+  const Quat up(Eigen::AngleAxisd(-std::numbers::pi / 2, Vec3::UnitY()));
+  const Quat q = Quat(Eigen::AngleAxisd(tilt, Vec3::UnitY())) * up;
+  const Vec3 half(13.5e-3, 1e-3, 1.5e-3);
+  double z_low = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 corner((c & 1 ? 1 : -1) * half.x(), (c & 2 ? 1 : -1) * half.y(), (c & 4 ? 1 : -1) * half.z());
+    z_low = std::min(z_low, (q * corner).z());
+  }
+  sys.store.add(0, Vec3(0, 0, -z_low), q);
+  sys.prepare();
+  sys.store.w[0] = q * Vec3(0.2, 0, 0);  // 0.2 rad/s about the long axis
+  const double e0 = energy(sys);
+  double e_max = e0, t_rest = -1.0;
+  int rocks = 0;
+  double last_wy = 0.0;
+  std::vector<double> turns;  // mechanical energy where the rocking turns (w_y changes sign)
+  while (sys.time < 3.0) {
+    sys.step();
+    if (sys.step_count % 100 != 0) continue;
+    e_max = std::max(e_max, energy(sys));
+    const double wy = sys.store.w[0].y();
+    if (wy * last_wy < 0.0) {
+      ++rocks;
+      turns.push_back(energy(sys));
+    }
+    if (wy != 0.0) last_wy = wy;
+    if (t_rest < 0.0 && sys.diagnostics().max_speed < 1e-9) t_rest = sys.time;
+    if (t_rest >= 0.0 && sys.time > t_rest + 0.1) break;
+  }
+  const Diagnostics d = sys.diagnostics();
+  const Vec3 axis = sys.store.q[0] * Vec3::UnitX();
+  // The rocking energy left at each turn (the first turn is the twist's, at 1 ms), as a
+  // ratio to the one before: what one impact keeps.
+  const double e_rest = energy(sys);
+  std::printf("rocking bar: rocking energy kept per impact:");
+  for (std::size_t k = 1; k < turns.size() && k < 9; ++k)
+    std::printf(" %.3f", (turns[k] - e_rest) / ((k == 1 ? e0 : turns[k - 1]) - e_rest));
+  std::printf("\n");
+  std::printf("rocking bar: E0 - E_rest %.3e J, largest rise %.2e J, %d turns, rest (1e-9 m/s) "
+              "at %.3f s, then %.2e m/s, long axis %.2e rad off the vertical\n",
+              e0 - energy(sys), e_max - e0, rocks, t_rest, d.max_speed,
+              std::acos(std::min(1.0, std::abs(axis.z()))));
+  EXPECT_LT(e_max - e0, 1e-9);
+  EXPECT_GT(rocks, 4);  // it rocked
+  ASSERT_GE(t_rest, 0.0);
+  EXPECT_LT(d.max_speed, 1e-8);
+  EXPECT_LT(d.mean_omega, 1e-6);
+  EXPECT_GT(std::abs(axis.z()), 0.99);  // standing
 }
 
 }  // namespace
