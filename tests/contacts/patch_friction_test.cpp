@@ -141,9 +141,14 @@ TEST(PatchFriction, SpinningSlidingHoppingBarNeverGainsEnergyAndStops) {
 // 7.11e-8 J (R = 13.58 mm: the closed form, 7.1e-8 J), rests (1e-9 m/s) after 0.583 s,
 // and keeps 0.76-0.83 of its rocking energy per impact over the first five, 0.63-0.73
 // over the next three. Housner's ratio for a rigid block, (1 - 3/2 sin^2 alpha)^2, is
-// 0.963: the patch's dashpots take five times more per impact than a rigid block's
-// plastic impact does (not yet traced; a slender cross on two arm ends, point contacts,
-// keeps about 0.98 per impact: docs/validation.md). The same with the twisting spring's
+// 0.963: the patch's rocking damper takes five times more per impact than a rigid
+// block's plastic impact does. Traced (session 7): the damper uses the bed's whole-face
+// area moments within the bed's tilt window (1e-3 to 2e-3 rad, system.cpp), where the
+// overlap really covers the face only below 2 delta / b ~ 1e-6 rad; with the damper on
+// the moments of the weights p+ it keeps 0.951-0.955 per impact (Housner 0.963), but
+// rocks on past 3 s, and a poured column (seed 1) still moved at 1e-5 m/s at 5 s: not
+// kept (docs/validation.md). (A slender cross on two arm ends, point contacts, keeps
+// about 0.98 per impact.) The same with the twisting spring's
 // torque kept whole when the patch shrinks (the pump of kernels/contact_law.hpp,
 // PatchTwist): the same figures, at rest at 1.4e-12 m/s: this test does not tell the
 // two apart (ContactLaw.PatchTwistGainsNoEnergyWhenThePatchShrinks and the poured
