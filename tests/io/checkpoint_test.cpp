@@ -303,18 +303,23 @@ TEST(Checkpoint, FlippedByteInADatasetIsRefused) {
   EXPECT_TRUE(latest_valid_checkpoint(dir).empty());
 }
 
+// The cross run's checkpoint, written by this build, marked as an older version (whose
+// reader then leaves out the columns that version did not have).
+fs::path cross_checkpoint_as_version(const char* dir_name, std::int64_t version) {
+  const fs::path p = temp_dir(dir_name) / "ckpt_000001.h5";
+  const System& src = cross_run();
+  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
+  h5::File f = h5::File::open(p, true);
+  f.set_attr("version", version);
+  f.close();
+  return p;
+}
+
 // Version 2 has no history/rho2 column: read as 0, "not known" (the first step of a
 // patch then does not scale its twisting spring), everything else as written.
 TEST(Checkpoint, Version2IsRead) {
-  const fs::path dir = temp_dir("version2");
-  const fs::path p = dir / "ckpt_000001.h5";
   const System& src = cross_run();
-  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
-  {
-    h5::File f = h5::File::open(p, true);
-    f.set_attr("version", std::int64_t{2});
-    f.close();
-  }
+  const fs::path p = cross_checkpoint_as_version("version2", 2);
   std::vector<KeyedHistory> expected = src.history();
   std::size_t patches = 0;
   for (KeyedHistory& h : expected) {
@@ -332,15 +337,8 @@ TEST(Checkpoint, Version2IsRead) {
 // Version 1 has no history/twist column (its build kept the twist spring in m_k): the
 // twist is m_k . n_prev, what that build read from m_k at the next step.
 TEST(Checkpoint, Version1IsRead) {
-  const fs::path dir = temp_dir("version1");
-  const fs::path p = dir / "ckpt_000001.h5";
   const System& src = cross_run();
-  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
-  {
-    h5::File f = h5::File::open(p, true);
-    f.set_attr("version", std::int64_t{1});
-    f.close();
-  }
+  const fs::path p = cross_checkpoint_as_version("version1", 1);
   System dst = cross_case();
   RunState back;
   const std::vector<KeyedHistory> carry = read_checkpoint(p, dst, back);
