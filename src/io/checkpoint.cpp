@@ -321,7 +321,10 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     if (k < m && !names_known(L.history[k]))
       bad(path, fmt::format("history row {}: contact ({}, {}) names a particle or wall that does "
                             "not exist", k, L.history[k].id_a, L.history[k].id_b));
-    if (k < m) bad(path, fmt::format("history row {}: a value is not finite (or rho2 is negative)", k));
+    if (k < m && std::isfinite(L.history[k].h.rho2) && L.history[k].h.rho2 < 0.0)
+      bad(path, fmt::format("history row {}: rho2 = {} is negative (a patch's second moment)", k,
+                            L.history[k].h.rho2));
+    if (k < m) bad(path, fmt::format("history row {}: a value is not finite", k));
 
     // Walls.
     const h5::Group w = f.group("walls");

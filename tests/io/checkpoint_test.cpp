@@ -352,6 +352,42 @@ TEST(Checkpoint, Version1IsRead) {
   EXPECT_GT(twisted, 0u);
 }
 
+// A negative patch moment (rho2) in the history is refused with the row it is in, and
+// nothing is restored.
+TEST(Checkpoint, NegativeRho2IsRefused) {
+  const fs::path p = temp_dir("rho2") / "ckpt_000001.h5";
+  const System& src = cross_run();
+  write_checkpoint(p, src, sample_run_state(src.store.size()), "data/cases/x.toml", "");
+  std::size_t row = 0;
+  {
+    h5::File f = h5::File::open(p, true);
+    const h5::Group h = f.group("history");
+    std::vector<double> rho2 = h.read<double>("rho2");
+    row = static_cast<std::size_t>(std::find_if(rho2.begin(), rho2.end(), [](double v) { return v > 0.0; }) -
+                                   rho2.begin());
+    ASSERT_LT(row, rho2.size());  // a patch row to spoil
+    rho2[row] = -rho2[row];
+    ASSERT_GE(H5Ldelete(h.id(), "rho2", H5P_DEFAULT), 0);
+    h.write("rho2", rho2);
+    f.close();
+  }
+  System s = cross_case();
+  s.prepare();
+  RunState r = sample_run_state(3);
+  const Fingerprint before = fingerprint(s, r);
+  try {
+    read_checkpoint(p, s, r);
+    ADD_FAILURE() << p << ": accepted";
+  } catch (const CheckpointError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("history row " + std::to_string(row) + ":"), std::string::npos) << m;
+    EXPECT_NE(m.find("rho2 = -"), std::string::npos) << m;
+    EXPECT_NE(m.find("is negative"), std::string::npos) << m;
+  }
+  EXPECT_TRUE(unchanged(before, s, r));
+}
+
 TEST(Checkpoint, UnknownVersionIsRefused) {
   const fs::path dir = temp_dir("version");
   const fs::path p = good_checkpoint(dir, "ckpt_000004.h5");
