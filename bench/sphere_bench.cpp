@@ -320,9 +320,18 @@ void BM_Integrate(benchmark::State& state) {
 }
 BENCHMARK(BM_Integrate)->ArgNames({"N"})->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 
-void BM_Step(benchmark::State& state) {
+// The whole step on the settled packing; with rolling friction (BM_StepRolling: mu_r =
+// 0.05 for both materials, the full history rows with their rolling spring, 200 steps to
+// load the springs first) or without (BM_Step: the lean rows).
+void step_bench(benchmark::State& state, bool rolling) {
   const std::size_t n = static_cast<std::size_t>(state.range(0));
   System sys = packing(n).sys;
+  if (rolling) {
+    sys.particle_particle.mu_r = 0.05;
+    sys.particle_wall.mu_r = 0.05;
+    sys.prepare();
+    for (int s = 0; s < 200; ++s) sys.step();
+  }
   omp_set_num_threads(static_cast<int>(state.range(1)));
   const std::uint64_t rebuilds0 = sys.rebuild_count;
   const Diagnostics d0 = sys.diagnostics();
@@ -335,9 +344,18 @@ void BM_Step(benchmark::State& state) {
   state.counters["mean_speed"] = d0.mean_speed;
   packing_counters(state, sys);
 }
+void BM_Step(benchmark::State& state) { step_bench(state, false); }
+void BM_StepRolling(benchmark::State& state) { step_bench(state, true); }
 // Fixed step counts (about 3 ms and 3e-4 s simulated) so the rebuild count is over a
 // known stretch: a settled packing rebuilds rarely.
 BENCHMARK(BM_Step)
+    ->ArgNames({"N", "threads"})
+    ->Args({10000, 1})
+    ->Args({10000, 2})
+    ->Iterations(1500)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_StepRolling)
     ->ArgNames({"N", "threads"})
     ->Args({10000, 1})
     ->Args({10000, 2})
