@@ -472,11 +472,21 @@ struct PatchMoments {
 struct CrustContact {
   ContactStatus status = ContactStatus::Separated;
   bool patch = false;          // a polytope contact whose patch torques apply (moments may be 0)
+  // A face-to-face contact of box cores (contact_patch.hpp), for the one bed of a plane
+  // (system.cpp): the faces of A's and B's cores (index 2 axis + (outward sign > 0);
+  // -1: none); bed_ip, bed_area, bed_moments below.
+  std::int8_t face_a = -1, face_b = -1;
+  std::int8_t ref_b = 0;  // the reference face is B's (1) or A's (0)
   double delta = 0.0;          // normal overlap delta_n = r_a + r_b - d [m]
   Vec3 normal = Vec3::Zero();  // unit, from B to A (world)
   Vec3 point = Vec3::Zero();   // contact point C, world [m]
   PatchMoments moments;        // patch second moment about C [m^2]; 0 for a point contact
   double w_bed = 0.0;          // weight of the patch's bed overlap in delta (contact_patch.hpp)
+  // The bed of a face-to-face contact (delta's bed part is w_bed bed_ip / bed_area): its
+  // integral of p+ [m^3] and overlap area [m^2] (0: the faces face each other but their
+  // patch is empty), and its part of `moments` (weighted by w_bed).
+  double bed_ip = 0.0, bed_area = 0.0;
+  PatchMoments bed_moments;
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap

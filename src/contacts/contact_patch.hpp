@@ -368,9 +368,11 @@ inline std::array<Vec3, 4> incident_face(const Vec3& hi, const Pose& xi, const V
 // `split` tells whether the face was split.
 inline int incident_face_pieces(const Vec3& hi, const Pose& xi, const Vec3& e,
                                 const FaceSplit* splits, Vec3& outward,
-                                std::array<std::array<Vec3, 4>, 3>& out, bool& split) {
+                                std::array<std::array<Vec3, 4>, 3>& out, bool& split,
+                                int& face) {
   const Vec3 d = xi.rotation.transpose() * e;
   const int m = patch_detail::largest_abs(d);
+  face = 2 * m + (d[m] > 0.0 ? 0 : 1);
   const int a = (m + 1) % 3, b = (m + 2) % 3;
   const double side = d[m] > 0.0 ? -hi[m] : hi[m];
   outward = (d[m] > 0.0 ? -1.0 : 1.0) * xi.rotation.col(m);
@@ -524,8 +526,13 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   Vec3 n_inc;
   std::array<std::array<Vec3, 4>, 3> inc;
   bool inc_split = false;
-  int n_pieces = ref_b ? incident_face_pieces(ha, xa, e, split_a, n_inc, inc, inc_split)
-                       : incident_face_pieces(hb, xb, e, split_b, n_inc, inc, inc_split);
+  int inc_face = -1;
+  int n_pieces = ref_b ? incident_face_pieces(ha, xa, e, split_a, n_inc, inc, inc_split, inc_face)
+                       : incident_face_pieces(hb, xb, e, split_b, n_inc, inc, inc_split, inc_face);
+  const int ref_face = 2 * k + (s > 0.0 ? 1 : 0);
+  c.face_a = static_cast<std::int8_t>(ref_b ? inc_face : ref_face);
+  c.face_b = static_cast<std::int8_t>(ref_b ? ref_face : inc_face);
+  c.ref_b = ref_b ? 1 : 0;
   const Vec3 eu = x.rotation.col(u), ev = x.rotation.col(v);
   // Bounding box, in the reference face's (u, v), of the corners of a quad.
   auto uv_box = [&](const std::array<Vec3, 4>& q, double box[4]) {
@@ -585,29 +592,23 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     for (int i = 0; i < n_pieces; ++i)
       face_patch_add(o, eu, ev, e, rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, inc[i], reach,
                      need_area, need_p, sums);
-  // A split face's strips are beds with the stiffness per area of the whole face's: the
-  // mean is taken over the whole faces' overlap area, so a strip's force grows from zero
-  // as it comes under the other face, and a face over both pieces of a particle feels
-  // the union's bed, the shared band once.
-  double area_norm = 0.0;
-  bool whole_touches = false;
+  // The bed's mean is taken over this pair of pieces' own overlap (a split face's strips
+  // only); the force loop (system.cpp) makes the beds of one plane of each particle one
+  // bed, with the mean over their union's overlap: a face over both pieces of a
+  // particle feels the union's bed, the shared band once, and a strip's force grows
+  // from zero as it comes under the other face.
   const bool split = ref_split || inc_split;
   std::array<Vec3, 4> whole = inc[0];  // the whole incident face
   if (split) {
     Vec3 n_whole;
     whole = ref_b ? incident_face(ha, xa, e, n_whole) : incident_face(hb, xb, e, n_whole);
-    PatchSums ws;
-    face_patch_add(o, eu, ev, e, -h[u], h[u], -h[v], h[v], true, whole, reach, false, false, ws);
-    area_norm = ws.area;
-    whole_touches = ws.reached && ws.area > 0.0;
   }
   PatchGeometry g;
+  // Empty (the incident face lies off this reference face, or over its band only): the
+  // point contact stays, unless the plane's bed covers it (system.cpp).
   if (!face_patch_finish(sums, o, eu, ev, e, reach, ref_b ? rb : ra, ref_b ? ra : rb, g, need_area,
-                         need_p, area_norm)) {
-    // Empty only because of the split: the touch is in the band the other piece holds.
-    if (whole_touches) apply_empty_patch(wd, c);
+                         need_p))
     return;
-  }
   // The line bed of the incident face's deepest edge, where the bed does not take all.
   LinePart line;
   if (w_face - wd > 0.0) {
@@ -616,6 +617,10 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
                              split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
   apply_patch(g, line, w_face, w_face, s_faces, c);
+  c.bed_ip = std::abs(sums.ip);
+  c.bed_area = sums.area;
+  c.bed_moments = g.moments;
+  c.bed_moments.scale(wd);
 }
 
 // A box core (half extents h, pose x, crust r) in contact c with a plane (point q, unit
@@ -632,7 +637,8 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   Vec3 n_inc;
   std::array<std::array<Vec3, 4>, 3> inc;
   bool inc_split = false;
-  const int n_pieces = incident_face_pieces(h, x, nrm, split, n_inc, inc, inc_split);
+  int inc_face = -1;
+  const int n_pieces = incident_face_pieces(h, x, nrm, split, n_inc, inc, inc_split, inc_face);
   const double w_face =
       smoothstep01((-nrm.dot(n_inc) - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
   const double s_faces = nrm.cross(n_inc).norm();
@@ -641,7 +647,10 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   PatchSums sums;
   for (int i = 0; i < n_pieces; ++i)
     face_patch_add(o, eu, ev, nrm, 0.0, 0.0, 0.0, 0.0, false, inc[i], r, need_area, need_p, sums);
-  double area_norm = 0.0;  // as in box_box_patch
+  // A split face's strips are beds with the whole face's stiffness per area: against a
+  // plane the overlap does not change as the face slides, so the beds stay conservative
+  // (between two particles they do not: the force loop's one bed per plane, system.cpp).
+  double area_norm = 0.0;
   bool whole_touches = false;
   std::array<Vec3, 4> whole = inc[0];  // the whole incident face
   if (inc_split) {

@@ -220,6 +220,42 @@ void find_face_splits(std::vector<Piece>& pieces) {
     }
   }
 }
+
+// The plane of each box core face among the particle's (Piece::face_plane), in the
+// body frame: outward normals within 1e-12, offsets within 1e-9 of the pieces' size.
+void find_face_planes(std::vector<Piece>& pieces) {
+  struct Plane {
+    Vec3 n;
+    double c;
+  };
+  auto plane = [](const Piece& p, int f) {
+    const int m = f / 2;
+    const double sg = f % 2 ? 1.0 : -1.0;
+    const Vec3 n = sg * p.rotation.col(m);
+    return Plane{n, n.dot(p.position) + p.shape.core_half_extents[m]};
+  };
+  double size = 0.0;
+  for (const Piece& p : pieces)
+    if (p.kind == PieceKind::Box) size = std::max(size, p.shape.core_half_extents.maxCoeff());
+  for (std::size_t j = 0; j < pieces.size(); ++j) {
+    if (pieces[j].kind != PieceKind::Box) continue;
+    for (int f = 0; f < 6; ++f) {
+      const Plane pj = plane(pieces[j], f);
+      std::int16_t id = static_cast<std::int16_t>(6 * j + f);
+      for (std::size_t i = 0; i < j && id == static_cast<std::int16_t>(6 * j + f); ++i) {
+        if (pieces[i].kind != PieceKind::Box) continue;
+        for (int g = 0; g < 6; ++g) {
+          const Plane pi = plane(pieces[i], g);
+          if ((pi.n - pj.n).cwiseAbs().maxCoeff() <= 1e-12 && std::abs(pi.c - pj.c) <= 1e-9 * size) {
+            id = pieces[i].face_plane[g];
+            break;
+          }
+        }
+      }
+      pieces[j].face_plane[f] = id;
+    }
+  }
+}
 }  // namespace
 
 ParticleType make_composite_type(const std::string& name, std::vector<Piece> pieces,
@@ -310,6 +346,7 @@ ParticleType make_composite_type(const std::string& name, std::vector<Piece> pie
     t.bounding_radius = std::max(t.bounding_radius, p.position.norm() + piece_local_reach(p));
   }
   find_face_splits(pieces);
+  find_face_planes(pieces);
   t.single_sphere = pieces.size() == 1 && pieces[0].kind == PieceKind::Sphere &&
                     pieces[0].position.norm() == 0.0;
   t.rotation_arm = t.single_sphere ? 0.0 : t.bounding_radius;

@@ -34,6 +34,11 @@ struct Piece {
   // piece's coplanar face covers (make_composite_type finds them).
   std::array<FaceSplit, 6> face_split{};
   bool has_face_split = false;
+  // Box: per face of the core (same index), the plane it lies in among the particle's
+  // box faces: faces of several pieces in one plane with one outward normal (the
+  // cross's broad faces) share the id, the lowest 6 piece + face of them. A flat
+  // contact is one bed over the faces of a plane (system.cpp). -1: not a box.
+  std::array<std::int16_t, 6> face_plane{-1, -1, -1, -1, -1, -1};
 };
 
 struct ParticleType {

@@ -464,6 +464,92 @@ void System::generic_contacts(NarrowStats& st) {
     return all;
   };
 
+  // One bed per plane, and no contact on a buried edge. The flat contacts of one
+  // particle pair whose faces lie in one plane of each particle (Piece::face_plane: the
+  // cross's broad faces, over both arms) share one Winkler bed: stiffness per area k_n
+  // over the union's overlap area (a split face's strips, FaceSplit, and the band's
+  // piece's face each counted once), each contact carrying int p+ over its own overlap
+  // / that area. The bed's energy (k_n / 2A) int p+^2 dA is then one function of the
+  // poses wherever a face lies on the plane. And a contact whose feature on its
+  // incident body lies within another piece of that body (the first arm's long edge
+  // under the second arm's face, across the centre square) is not a feature of the
+  // particle's surface: its point and line parts go, by a smoothstep of how deep the
+  // point lies in the other piece (1 inside, 0 one crust outside); its bed part stays
+  // (a face's overlap is real wherever it is measured from). Measured before, each
+  // contact a bed of its own piece's face: a 1.6 x 1.6 mm face pressed onto a cross felt
+  // k_n delta on an arm and up to 1.98 k_n delta straddling the centre square's edge
+  // (Cross.FaceSlidingOverTheSeamFeelsOneBed), a force field with no potential; a box's
+  // edge tilted 0.03 rad crossing that edge, 1.97 k_n delta (Cross.TiltedEdgeCrossing-
+  // TheSeamFeelsOneContact).
+  auto one_bed_per_plane = [&](CrustContact* cc, std::uint32_t k0, std::uint32_t k1,
+                               const ParticleType& ta, const ParticleType& tb) {
+    const std::uint32_t nk = k1 - k0;
+    int plane_a[kMaxPieces * kMaxPieces], plane_b[kMaxPieces * kMaxPieces];
+    bool done[kMaxPieces * kMaxPieces];
+    for (std::uint32_t i = 0; i < nk; ++i) {
+      const CrustContact& c = cc[i];
+      done[i] = c.status != ContactStatus::Contact || c.face_a < 0;
+      if (done[i]) continue;
+      const PairContact& pc = cs.pairs[k0 + i];
+      plane_a[i] = ta.pieces[pc.pa].face_plane[c.face_a];
+      plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
+    }
+    const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
+    // How deep the contact point of row i lies within another piece of its incident body.
+    auto buried = [&](std::uint32_t i) {
+      const CrustContact& c = cc[i];
+      const PairContact& pc = cs.pairs[k0 + i];
+      const std::uint32_t body = c.ref_b ? a : b;
+      const ParticleType& t = c.ref_b ? ta : tb;
+      const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
+      const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
+      double beta = 0.0;
+      for (std::size_t j = 0; j < t.pieces.size(); ++j) {
+        if (j == own) continue;
+        const double tol = t.pieces[j].shape.crust;
+        beta = std::max(beta, smoothstep01(1.0 + piece_inside_depth(t.pieces[j], l, tol) / tol));
+      }
+      return beta;
+    };
+    for (std::uint32_t i = 0; i < nk; ++i) {
+      if (done[i]) continue;
+      std::uint32_t members[kMaxPieces * kMaxPieces];
+      std::uint32_t m = 0;
+      for (std::uint32_t j = i; j < nk; ++j)
+        if (!done[j] && plane_a[j] == plane_a[i] && plane_b[j] == plane_b[i]) {
+          members[m++] = j;
+          done[j] = true;
+        }
+      if (m < 2) continue;
+      double area = 0.0, wd = 0.0;
+      for (std::uint32_t r = 0; r < m; ++r) {
+        area += cc[members[r]].bed_area;
+        if (cc[members[r]].bed_area > 0.0) wd = std::max(wd, cc[members[r]].w_bed);
+      }
+      for (std::uint32_t r = 0; r < m; ++r) {
+        CrustContact& c = cc[members[r]];
+        const double keep = 1.0 - buried(members[r]);
+        if (!(c.bed_area > 0.0)) {
+          // No patch: a point contact of the faces' features (an edge beside the other
+          // face's edge). Where the plane's bed holds (wd) it is the bed's edge, which
+          // carries nothing there; and nothing at all on a buried feature.
+          c.delta *= keep * (1.0 - wd);
+          c.w_bed = wd;
+        } else {
+          const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
+          c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
+          const double fa = c.bed_area / area;
+          const PatchMoments& bm = c.bed_moments;
+          const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
+          c.moments = PatchMoments{fa * bm.xx + keep * (t.xx - bm.xx), fa * bm.xy + keep * (t.xy - bm.xy),
+                                   fa * bm.xz + keep * (t.xz - bm.xz), fa * bm.yy + keep * (t.yy - bm.yy),
+                                   fa * bm.yz + keep * (t.yz - bm.yz), fa * bm.zz + keep * (t.zz - bm.zz)};
+        }
+        if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
+      }
+    }
+  };
+
   // Per-group scratch without the cost of value-initialising kMaxPieces^2 contacts
   // (4 KB) for every particle pair of every step: slots are constructed as they are filled.
   union Slot {
@@ -584,6 +670,7 @@ void System::generic_contacts(NarrowStats& st) {
                                                    poses[piece_offset_[b] + pc.pb],
                                                    cs.pair_axis[k], cs.pair_simplex[k], st));
     }
+    if (k1 - k0 > 1) one_bed_per_plane(cc, k0, k1, ta, tb);
     double copies[kMaxPieces * kMaxPieces];
     for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = 1.0;
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {

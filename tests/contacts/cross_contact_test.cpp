@@ -82,18 +82,19 @@ TEST(Cross, SharedCentrePushesOnce) {
   EXPECT_NEAR(fb_arm, 4.5e5 * delta, 1e-6 * 4.5e5 * delta);
 }
 
-TEST(Cross, CrossLyingOnACrossInRegisterIsTwoBedsOfItsArms) {
-  // One cross flat on another with the same heading, sunk by delta. The first arms lie
-  // on each other: a bed of k_n delta (its mean overlap). The second arms' broad faces
-  // leave the centre square to the first arms (FaceSplit), so theirs is the bed of the
-  // two strips, with the whole face's stiffness per area: k_n delta 25.0 / 26.8 (core
-  // faces 26.8 x 1.8 mm, centre 1.8 mm). The crossing arm pairs meet only on the
-  // centre square's edges and carry nothing. The union's bed, the centre once.
+TEST(Cross, CrossLyingOnACrossInRegisterIsOneBed) {
+  // One cross flat on another with the same heading, sunk by delta. Both crosses' broad
+  // faces lie in one plane each, so their contacts are one bed (system.cpp, one bed
+  // per plane): the first arms' bed and the second arms' strips (FaceSplit leaves the
+  // centre square to the first arms) share the stiffness per area k_n / A, A the
+  // union's overlap (the cross's area, the centre once); the crossing arm pairs meet
+  // only on the centre square's edges, an empty patch, and carry nothing. The force is
+  // k_n delta, as for one arm on one arm.
   const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   const double delta = 2e-6;
   std::size_t n = 0;
   const double f = force_on_probe(cross, 0.0015, delta, cross, &n);
-  EXPECT_NEAR(f, 4.5e5 * delta * (1.0 + 25.0 / 26.8), 1e-6 * 4.5e5 * delta);
+  EXPECT_NEAR(f, 4.5e5 * delta, 1e-6 * 4.5e5 * delta);
 }
 
 TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {
@@ -116,6 +117,130 @@ TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {
                 Quat(Eigen::AngleAxisd(-0.25 * 3.141592653589793, Vec3::UnitZ())));
   sys.prepare();
   EXPECT_EQ(sys.contacts.active_pair_count(), 2u);
+}
+
+// The force and torque on `probe` (type 1, pose (y along the cross's second arm, the
+// overlap delta, tilt about x)) above a flat cross (type 0), from one force evaluation
+// without gravity or motion: the elastic part of the contact alone.
+struct ProbeLoad {
+  Vec3 f, t;  // force on the probe, torque about its centre
+};
+ProbeLoad load_on_probe(const ParticleType& probe, double probe_half_height, double y,
+                        double delta, double tilt, const ParticleType& base) {
+  System sys;
+  sys.types = {base, probe};
+  sys.particle_particle = table1_material(0.46);
+  sys.particle_wall = table1_material(0.62);
+  sys.params.dt = 2.5e-6;
+  sys.params.gravity = Vec3::Zero();
+  sys.params.allow_large_dt = true;
+  sys.store.add(0, Vec3::Zero(), Quat::Identity());
+  sys.store.add(1, Vec3(0.0, y, 0.0015 + probe_half_height - delta),
+                Quat(Eigen::AngleAxisd(tilt, Vec3::UnitX())));
+  sys.prepare();
+  const std::size_t i = sys.store.index_of_id[1];
+  return ProbeLoad{sys.store.f[i], sys.store.t[i]};
+}
+
+TEST(Cross, FaceSlidingOverTheSeamFeelsOneBed) {
+  // A 1.6 x 1.6 mm box face pressed by delta onto the cross's top and slid along the
+  // second arm, across the centre square the first arm holds (FaceSplit) and out the
+  // other side. The top of the cross is one flat face: the elastic force must be
+  // k_n delta wherever the box lies on it, or the force field is not conservative and
+  // a body rocking on the seam gains energy (measured in a poured column: one contact
+  // on a cross's centre did +5.5e-9 J in 0.05 s). Sampled every 5 um, finer (0.25 um)
+  // within 25 um of the band's edges, where the first arm's edge lies buried under the
+  // second arm's face.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
+  const ParticleType box = make_composite_type("box", {small}, 2500.0);
+  const double delta = 2e-6, kd = 4.5e5 * delta;
+  std::vector<double> ys;
+  for (double y = -3e-3; y <= 3e-3 + 1e-12; y += 5e-6) ys.push_back(y);
+  for (double e : {-0.9e-3 - 0.8e-3, -0.9e-3 + 0.8e-3, 0.9e-3 - 0.8e-3, 0.9e-3 + 0.8e-3})
+    for (double d = -25e-6; d <= 25e-6; d += 0.25e-6) ys.push_back(e + d);
+  double worst = 0.0, worst_y = 0.0, worst_t = 0.0;
+  for (double y : ys) {
+    const ProbeLoad l = load_on_probe(box, 0.5e-3, y, delta, 0.0, cross);
+    const double err = std::abs(l.f.z() / kd - 1.0);
+    if (err > worst) worst = err, worst_y = y;
+    worst_t = std::max(worst_t, std::abs(l.t.x()));
+  }
+  EXPECT_LT(worst, 1e-6) << "at y = " << worst_y;
+  // Lying flat, the bed's point is the overlap's centroid, the box's centre's foot:
+  // no torque.
+  EXPECT_LT(worst_t, 1e-6 * kd * 0.8e-3);
+}
+
+// The work of the elastic force on the box around a loop: slid from the arm (y = -3 mm)
+// to straddle the centre square's edge (y = -1.2 mm) at the overlap 1 um, pressed to
+// 3 um, slid back, released. By the midpoint rule, 400 steps a side.
+double seam_loop_work(double tilt) {
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
+  const ParticleType box = make_composite_type("box", {small}, 2500.0);
+  const int n = 400;
+  double work = 0.0;
+  auto leg = [&](double ya, double da, double yb, double db) {
+    for (int i = 0; i < n; ++i) {
+      const double s = (i + 0.5) / n;
+      const ProbeLoad l =
+          load_on_probe(box, 0.5e-3, ya + s * (yb - ya), da + s * (db - da), tilt, cross);
+      work += l.f.y() * (yb - ya) / n - l.f.z() * (db - da) / n;  // dz = -d delta
+    }
+  };
+  const double y0 = -3e-3, y1 = -1.2e-3;
+  leg(y0, 1e-6, y1, 1e-6);
+  leg(y1, 1e-6, y1, 3e-6);
+  leg(y1, 3e-6, y0, 3e-6);
+  leg(y0, 3e-6, y0, 1e-6);
+  return work;
+}
+
+TEST(Cross, PressingAndSlidingOverTheSeamDoesNoWork) {
+  // Forces from one potential do no net work around a closed loop. Scale: the bed's
+  // energy at 3 um, k_n (3 um)^2 / 2 = 2.0e-6 J. Measured with each contact the bed of
+  // its own piece's face (before one bed per plane): 5.3e-7 J flat, 6.1e-7 J tilted.
+  const double scale = 4.5e5 * 9e-12 / 2.0;
+  EXPECT_LT(std::abs(seam_loop_work(0.0)), 1e-9 * scale);
+  // Tilted by 8e-4 rad about x (within the bed's tilt window): 4.9e-8 J is left. Each
+  // contact keeps GJK's normal, the two faces' normals differ by the tilt, and the one
+  // over the first arm (whose edge lies buried under the box) takes the box face's:
+  // a tangential force up to F theta. Bounded here by 5 % of the scale.
+  EXPECT_LT(std::abs(seam_loop_work(8e-4)), 0.05 * scale);
+}
+
+TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
+  // The same box tilted by 0.03 rad about x (beyond the bed's tilt window: its lowest
+  // edge, level, is a line bed), that edge sunk by 2 um into the cross's top and slid
+  // from the second arm over the edge of the centre square into it. The force is k_n
+  // delta wherever the edge lies, as over one box, but for a spike within 0.7 um of the
+  // square's edge: there the edge meets the first arm's buried edge with a GJK normal
+  // between the two faces', the cross's face is the reference, and the two contacts are
+  // shared by the merge's normal-agreement weight only as that normal comes upright
+  // (measured: up to 1.19 k_n delta). Measured before one bed per plane and the burial
+  // of buried edges: 1.97 k_n delta within 70 um of the square's edge (each piece
+  // pushed with the whole overlap).
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
+  const ParticleType box = make_composite_type("box", {small}, 2500.0);
+  const double tilt = 0.03, delta = 2e-6, kd = 4.5e5 * delta;
+  // Lowest core edge (local y = -0.75 mm, z = -0.45 mm) 2 um into the reach of the top.
+  const double below = 0.45e-3 * std::cos(tilt) + 0.75e-3 * std::sin(tilt);
+  // Centre at 1.45 mm (the core's top) + 0.1 mm (the two crusts) - delta + below;
+  // load_on_probe puts it at 1.5 mm + 0.5 mm - its overlap argument.
+  const double arg = 0.45e-3 + delta - below;
+  double lo = 1e300, hi = -1e300, lo_y = 0, hi_y = 0;
+  for (double y = -1.4e-3; y <= 0.4e-3; y += 2e-6) {
+    const double edge_y = y - 0.75e-3 * std::cos(tilt) + 0.45e-3 * std::sin(tilt);
+    const ProbeLoad l = load_on_probe(box, 0.5e-3, y, arg, tilt, cross);
+    if (l.f.z() < lo) lo = l.f.z(), lo_y = edge_y;
+    if (l.f.z() > hi) hi = l.f.z(), hi_y = edge_y;
+  }
+  std::printf("tilted edge: F_z / k_n delta from %.6f (edge at y = %.4e) to %.6f (%.4e)\n",
+              lo / kd, lo_y, hi / kd, hi_y);
+  EXPECT_NEAR(lo / kd, 1.0, 1e-3);
+  EXPECT_LT(hi / kd, 1.25);
 }
 
 }  // namespace
