@@ -71,6 +71,25 @@ TEST(ParticleType, CrossSecondArmLeavesTheCentreSquareToTheFirst) {
   EXPECT_FALSE(u.pieces[1].has_face_split);
 }
 
+TEST(ParticleType, CrossBroadFacesShareAPlane) {
+  // Piece::face_plane: the two arms' broad faces (core faces 4 and 5, -z and +z) lie in
+  // one plane each and share its id (the lowest piece * 6 + face); every other face has
+  // its own. A thicker first arm: its broad faces leave the second arm's planes.
+  const ParticleType t = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  for (int f = 0; f < 6; ++f) EXPECT_EQ(t.pieces[0].face_plane[f], f);
+  for (int f = 0; f < 4; ++f) EXPECT_EQ(t.pieces[1].face_plane[f], 6 + f) << f;
+  EXPECT_EQ(t.pieces[1].face_plane[4], 4);
+  EXPECT_EQ(t.pieces[1].face_plane[5], 5);
+  Piece a = box_piece(Vec3(13.5e-3, 1e-3, 2e-3), 1e-4);
+  Piece c = box_piece(Vec3(13.5e-3, 1e-3, 1.5e-3), 1e-4);
+  c.rotation = Eigen::AngleAxisd(0.5 * kPi, Vec3::UnitZ()).toRotationMatrix().array().round().matrix();
+  const ParticleType u = make_composite_type("uneven", {a, c}, 770.0);
+  for (int f = 0; f < 6; ++f) EXPECT_EQ(u.pieces[1].face_plane[f], 6 + f) << f;
+  // A sphere has no faces.
+  const ParticleType s = make_sphere_type("sphere", 1e-3, 2500.0);
+  for (int f = 0; f < 6; ++f) EXPECT_EQ(s.pieces[0].face_plane[f], -1);
+}
+
 TEST(ParticleType, OffCentreCompositeMovesToPrincipalFrame) {
   // A sphere and a box side by side, the box turned: no closed form, the grid.
   Piece s = sphere_piece(1e-3);
