@@ -34,21 +34,29 @@ TEST(Cross, DroppedFlatComesToRestFlat) {
   EXPECT_EQ(sys.narrow_stats.fallback, 0u);
 }
 
-// The normal force on `probe` (type 1) placed above the centre of a flat cross (type 0)
-// with the overlap delta, from one force evaluation without gravity.
-double force_on_probe(const ParticleType& probe, double probe_half_height, double delta,
-                      const ParticleType& base, std::size_t* contacts) {
+// A flat cross (type 0, `base`) at the origin and `probe` (type 1) at `at`, turned by
+// `q`, without gravity, prepared: one force evaluation (the time step plays no part).
+System probe_system(const ParticleType& base, const ParticleType& probe, const Vec3& at,
+                    const Quat& q) {
   System sys;
-  sys.types.push_back(base);
-  sys.types.push_back(probe);
+  sys.types = {base, probe};
   sys.particle_particle = table1_material(0.46);
   sys.particle_wall = table1_material(0.62);
   sys.params.dt = 2.5e-6;
   sys.params.gravity = Vec3::Zero();
-  sys.params.allow_large_dt = true;  // one force evaluation: the time step plays no part
+  sys.params.allow_large_dt = true;
   sys.store.add(0, Vec3::Zero(), Quat::Identity());
-  sys.store.add(1, Vec3(0.0, 0.0, 0.0015 + probe_half_height - delta), Quat::Identity());
+  sys.store.add(1, at, q);
   sys.prepare();
+  return sys;
+}
+
+// The normal force on `probe` placed above the centre of a flat cross with the overlap
+// delta.
+double force_on_probe(const ParticleType& probe, double probe_half_height, double delta,
+                      const ParticleType& base, std::size_t* contacts) {
+  const System sys =
+      probe_system(base, probe, Vec3(0.0, 0.0, 0.0015 + probe_half_height - delta), Quat::Identity());
   if (contacts) *contacts = sys.contacts.active_pair_count();
   return sys.store.f[sys.store.index_of_id[1]].z();
 }
@@ -103,19 +111,11 @@ TEST(Cross, TwoArmsAwayFromTheCentreAreTwoContacts) {
   const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   Piece bar = box_piece(Vec3(0.012, 0.001, 0.0005), 0.05e-3);
   ParticleType probe = make_composite_type("bar", {bar}, 2500.0);
-  System sys;
-  sys.types = {cross, probe};
-  sys.particle_particle = table1_material(0.46);
-  sys.particle_wall = table1_material(0.62);
-  sys.params.dt = 2.5e-6;
-  sys.params.gravity = Vec3::Zero();
-  sys.params.allow_large_dt = true;
-  sys.store.add(0, Vec3::Zero(), Quat::Identity());
   // Bar centre over the diagonal at (6, 6) mm, turned -45 degrees: it crosses arm x at
   // (12, 0) and arm y at (0, 12).
-  sys.store.add(1, Vec3(0.006, 0.006, 0.0015 + 0.0005 - 1e-6),
-                Quat(Eigen::AngleAxisd(-0.25 * 3.141592653589793, Vec3::UnitZ())));
-  sys.prepare();
+  const System sys =
+      probe_system(cross, probe, Vec3(0.006, 0.006, 0.0015 + 0.0005 - 1e-6),
+                   Quat(Eigen::AngleAxisd(-0.25 * 3.141592653589793, Vec3::UnitZ())));
   EXPECT_EQ(sys.contacts.active_pair_count(), 2u);
 }
 
@@ -127,17 +127,8 @@ struct ProbeLoad {
 };
 ProbeLoad load_on_probe(const ParticleType& probe, double probe_half_height, double y,
                         double delta, double tilt, const ParticleType& base) {
-  System sys;
-  sys.types = {base, probe};
-  sys.particle_particle = table1_material(0.46);
-  sys.particle_wall = table1_material(0.62);
-  sys.params.dt = 2.5e-6;
-  sys.params.gravity = Vec3::Zero();
-  sys.params.allow_large_dt = true;
-  sys.store.add(0, Vec3::Zero(), Quat::Identity());
-  sys.store.add(1, Vec3(0.0, y, 0.0015 + probe_half_height - delta),
-                Quat(Eigen::AngleAxisd(tilt, Vec3::UnitX())));
-  sys.prepare();
+  const System sys = probe_system(base, probe, Vec3(0.0, y, 0.0015 + probe_half_height - delta),
+                                  Quat(Eigen::AngleAxisd(tilt, Vec3::UnitX())));
   const std::size_t i = sys.store.index_of_id[1];
   return ProbeLoad{sys.store.f[i], sys.store.t[i]};
 }
