@@ -145,9 +145,10 @@ TEST(PatchFriction, SpinningSlidingHoppingBarNeverGainsEnergyAndStops) {
 // block's plastic impact does. Traced (session 7): the damper uses the bed's whole-face
 // area moments within the bed's tilt window (1e-3 to 2e-3 rad, system.cpp), where the
 // overlap really covers the face only below 2 delta / b ~ 1e-6 rad; with the damper on
-// the moments of the weights p+ it keeps 0.951-0.955 per impact (Housner 0.963), but
-// rocks on past 3 s, and a poured column (seed 1) still moved at 1e-5 m/s at 5 s: not
-// kept (docs/validation.md). (A slender cross on two arm ends, point contacts, keeps
+// the moments of the weights p+ it keeps 0.986-0.988 per impact (measured against the
+// energy at rest, session 8; session 7's 0.951-0.955 took the energy at 3 s) and rests
+// after 10.5 s, but a poured column (seed 9) still moved at 9e-5 m/s at 5 s: not kept
+// (docs/validation.md). (A slender cross on two arm ends, point contacts, keeps
 // about 0.98 per impact.) The same with the twisting spring's
 // torque kept whole when the patch shrinks (the pump of kernels/contact_law.hpp,
 // PatchTwist): the same figures, at rest at 1.4e-12 m/s: this test does not tell the
