@@ -348,20 +348,16 @@ void BM_Step(benchmark::State& state) { step_bench(state, false); }
 void BM_StepRolling(benchmark::State& state) { step_bench(state, true); }
 // Fixed step counts (about 3 ms and 3e-4 s simulated) so the rebuild count is over a
 // known stretch: a settled packing rebuilds rarely.
-BENCHMARK(BM_Step)
-    ->ArgNames({"N", "threads"})
-    ->Args({10000, 1})
-    ->Args({10000, 2})
-    ->Iterations(1500)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-BENCHMARK(BM_StepRolling)
-    ->ArgNames({"N", "threads"})
-    ->Args({10000, 1})
-    ->Args({10000, 2})
-    ->Iterations(1500)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+void dense_10k(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"N", "threads"})
+      ->Args({10000, 1})
+      ->Args({10000, 2})
+      ->Iterations(1500)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+}
+BENCHMARK(BM_Step)->Apply(dense_10k);
+BENCHMARK(BM_StepRolling)->Apply(dense_10k);
 BENCHMARK(BM_Step)
     ->ArgNames({"N", "threads"})
     ->Args({100000, 1})

@@ -230,9 +230,9 @@ fs::path good_checkpoint(const fs::path& dir, const std::string& name) {
   return p;
 }
 
-// read_checkpoint must refuse `path` with a message containing `what`, leaving the
-// System and the RunState as they were.
-void expect_refused(const fs::path& path, const std::string& what) {
+// read_checkpoint must refuse `path` with a message naming it and containing each of
+// `what`, leaving the System and the RunState as they were.
+void expect_refused(const fs::path& path, const std::vector<std::string>& what) {
   System s = cross_case();
   s.prepare();
   RunState r = sample_run_state(3);
@@ -243,9 +243,14 @@ void expect_refused(const fs::path& path, const std::string& what) {
   } catch (const CheckpointError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find(path.string()), std::string::npos) << m;
-    EXPECT_NE(m.find(what), std::string::npos) << "message: " << m;
+    for (const std::string& w : what) EXPECT_NE(m.find(w), std::string::npos) << "message: " << m;
   }
   EXPECT_TRUE(unchanged(before, s, r));
+}
+
+// The same, and `tangle info` (read_checkpoint_info) refuses it too.
+void expect_refused(const fs::path& path, const std::string& what) {
+  expect_refused(path, std::vector<std::string>{what});
   EXPECT_THROW(read_checkpoint_info(path), CheckpointError);
 }
 
@@ -371,21 +376,7 @@ TEST(Checkpoint, NegativeRho2IsRefused) {
     h.write("rho2", rho2);
     f.close();
   }
-  System s = cross_case();
-  s.prepare();
-  RunState r = sample_run_state(3);
-  const Fingerprint before = fingerprint(s, r);
-  try {
-    read_checkpoint(p, s, r);
-    ADD_FAILURE() << p << ": accepted";
-  } catch (const CheckpointError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find(p.string()), std::string::npos) << m;
-    EXPECT_NE(m.find("history row " + std::to_string(row) + ":"), std::string::npos) << m;
-    EXPECT_NE(m.find("rho2 = -"), std::string::npos) << m;
-    EXPECT_NE(m.find("is negative"), std::string::npos) << m;
-  }
-  EXPECT_TRUE(unchanged(before, s, r));
+  expect_refused(p, {"history row " + std::to_string(row) + ":", "rho2 = -", "is negative"});
 }
 
 TEST(Checkpoint, UnknownVersionIsRefused) {
