@@ -87,6 +87,38 @@ inline Pose piece_pose(const Vec3& x, const Mat3& r, const Piece& p) {
   return Pose{x + r * p.position, r * p.rotation};
 }
 
+// The cheap rejects of a piece pair that is not a sphere pair, for the force loop to
+// take inline before it calls piece_contact_rest: 57 % of the dense packing's piece
+// pairs are rejects, and through piece_contact each one cost a call, a GjkResult and a
+// CrustContact built (callgrind: 295 instructions a reject, with the rare GJK ones).
+// True when the bounding spheres are apart or the cached axis still separates a box
+// pair, with piece_contact's cache updates.
+inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
+                              std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
+  if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius)) {
+    // Forget the caches here, at a moment fixed by the motion alone: a pair this far
+    // apart may leave the neighbour list, and when it comes back it must start cold
+    // whatever the rebuild schedule was (bitwise restart determinism).
+    simplex = 0;
+    axis = -1;
+    return true;
+  }
+  // A separating axis is a fact of the geometry, so forgetting the simplex here (as
+  // when the bounding spheres part) keeps the bits independent of the list, which may
+  // drop a pair separated by more than the skin.
+  if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box && axis >= 0 &&
+      box_separated_on_axis(pa.half_extents, xa, pb.half_extents, xb, axis, 0.0)) {
+    ++st.sat_cached;
+    simplex = 0;
+    return true;
+  }
+  return false;
+}
+
+// Piece pair, past piece_pair_culled (not a sphere pair).
+inline CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
+                                std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st);
+
 // Piece pair. `axis` is the cached separating axis of a box pair (-1: none);
 // `simplex` last step's GJK simplex (encode_simplex; 0: cold start).
 inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
@@ -103,23 +135,14 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     c.point = xa.position - (pa.radius - 0.5 * c.delta) * c.normal;
     return c;
   }
-  if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius)) {
-    // Forget the caches here, at a moment fixed by the motion alone: a pair this far
-    // apart may leave the neighbour list, and when it comes back it must start cold
-    // whatever the rebuild schedule was (bitwise restart determinism).
-    simplex = 0;
-    axis = -1;
-    return CrustContact{};
-  }
+  if (piece_pair_culled(pa, xa, pb, xb, axis, simplex, st)) return CrustContact{};
+  return piece_contact_rest(pa, xa, pb, xb, axis, simplex, st);
+}
+
+inline CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb,
+                                       const Pose& xb, std::int8_t& axis, std::uint32_t& simplex,
+                                       NarrowStats& st) {
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
-    // A separating axis is a fact of the geometry, so forgetting the simplex here (as
-    // when the bounding spheres part) keeps the bits independent of the list, which
-    // may drop a pair separated by more than the skin.
-    if (axis >= 0 && box_separated_on_axis(pa.half_extents, xa, pb.half_extents, xb, axis, 0.0)) {
-      ++st.sat_cached;
-      simplex = 0;
-      return CrustContact{};
-    }
     // A pair GJK resolved last step (it holds a simplex) is touching or nearly so: the
     // 15-axis test would not reject it, so go straight to the warm GJK (the decision
     // hangs on the cached state alone, which the checkpoint carries).

@@ -666,9 +666,19 @@ void System::generic_contacts(NarrowStats& st) {
       const PairContact& pc = cs.pairs[k];
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
-      new (&cc[k - k0]) CrustContact(piece_contact(pa, poses[piece_offset_[a] + pc.pa], pb,
-                                                   poses[piece_offset_[b] + pc.pb],
-                                                   cs.pair_axis[k], cs.pair_simplex[k], st));
+      const Pose& xa = poses[piece_offset_[a] + pc.pa];
+      const Pose& xb = poses[piece_offset_[b] + pc.pb];
+      // The cull inline, the rest of the narrow phase out of line (piece_contact's order).
+      if (pa.kind != PieceKind::Sphere || pb.kind != PieceKind::Sphere) {
+        if (piece_pair_culled(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st))
+          new (&cc[k - k0]) CrustContact();
+        else
+          new (&cc[k - k0]) CrustContact(
+              piece_contact_rest(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st));
+      } else {
+        new (&cc[k - k0])
+            CrustContact(piece_contact(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st));
+      }
     }
     if (k1 - k0 > 1) one_bed_per_plane(cc, k0, k1, ta, tb);
     double copies[kMaxPieces * kMaxPieces];
