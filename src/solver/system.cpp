@@ -482,7 +482,7 @@ void System::generic_contacts(NarrowStats& st) {
   // edge tilted 0.03 rad crossing that edge, 1.97 k_n delta (Cross.TiltedEdgeCrossing-
   // TheSeamFeelsOneContact).
   auto one_bed_per_plane = [&](CrustContact* cc, std::uint32_t k0, std::uint32_t k1,
-                               const ParticleType& ta, const ParticleType& tb) {
+                               const ParticleType& ta, const ParticleType& tb, double* held) {
     const std::uint32_t nk = k1 - k0;
     int plane_a[kMaxPieces * kMaxPieces], plane_b[kMaxPieces * kMaxPieces];
     bool done[kMaxPieces * kMaxPieces];
@@ -495,13 +495,15 @@ void System::generic_contacts(NarrowStats& st) {
       plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
-    // How deep the contact point of row i lies within another piece of its incident body.
-    auto buried = [&](std::uint32_t i) {
+    // How deep the contact point of row i lies within another piece of its incident body
+    // (or, reference = true, of its reference body).
+    auto buried = [&](std::uint32_t i, bool reference = false) {
       const CrustContact& c = cc[i];
       const PairContact& pc = cs.pairs[k0 + i];
-      const std::uint32_t body = c.ref_b ? a : b;
-      const ParticleType& t = c.ref_b ? ta : tb;
-      const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
+      const bool on_a = (c.ref_b != 0) != reference;
+      const std::uint32_t body = on_a ? a : b;
+      const ParticleType& t = on_a ? ta : tb;
+      const std::uint16_t own = on_a ? pc.pa : pc.pb;
       const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
       double beta = 0.0;
       for (std::size_t j = 0; j < t.pieces.size(); ++j) {
@@ -511,6 +513,29 @@ void System::generic_contacts(NarrowStats& st) {
       }
       return beta;
     };
+    // A row whose patch is empty because its incident feature lies over the band of its
+    // reference face that another piece of the reference body covers (FaceSplit: the
+    // cross's centre square) is a point contact there that the other piece's row
+    // carries already, as a bed, a line or a point: it yields, by a smoothstep of how
+    // deep its point lies in that piece (1 inside, 0 one crust outside), and the merge
+    // below leaves it out by the same weight. Measured before (seed 2 of
+    // CrossSettling/PouredColumn with this session's narrow-phase rounding): an arm's
+    // edge lying across another cross's centre square at 0.05 rad felt the line bed of
+    // the covering arm's row and this row's GJK point on top, the merge sharing them by
+    // where their points lay (0.5 mm apart, one in the square and one not); that pair's
+    // contacts did +4.8e-13 J of work per 0.05 s and the pile crept at 9e-8 m/s for ever.
+    for (std::uint32_t i = 0; i < nk; ++i) {
+      CrustContact& c = cc[i];
+      if (done[i] || c.bed_area > 0.0) continue;
+      const double beta = buried(i, true);
+      if (!(beta > 0.0)) continue;
+      held[i] = 1.0 - beta;
+      c.delta *= held[i];
+      if (!(c.delta > 0.0)) {
+        c.status = ContactStatus::Separated;
+        done[i] = true;
+      }
+    }
     for (std::uint32_t i = 0; i < nk; ++i) {
       if (done[i]) continue;
       std::uint32_t members[kMaxPieces * kMaxPieces];
@@ -680,9 +705,9 @@ void System::generic_contacts(NarrowStats& st) {
             CrustContact(piece_contact(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st));
       }
     }
-    if (k1 - k0 > 1) one_bed_per_plane(cc, k0, k1, ta, tb);
-    double copies[kMaxPieces * kMaxPieces];
-    for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = 1.0;
+    double copies[kMaxPieces * kMaxPieces], held[kMaxPieces * kMaxPieces];
+    for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = held[k - k0] = 1.0;
+    if (k1 - k0 > 1) one_bed_per_plane(cc, k0, k1, ta, tb, held);
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
       const CrustContact& c2 = cc[k2 - k0];
       if (c2.status != ContactStatus::Contact) continue;
@@ -704,7 +729,7 @@ void System::generic_contacts(NarrowStats& st) {
         if (p1.pa == p2.pa) phi = shared_weight(b, tb, p1.pb, p2.pb, c1.point, c2.point);
         if (p1.pb == p2.pb) phi = std::max(phi, shared_weight(a, ta, p1.pa, p2.pa, c1.point, c2.point));
         phi *= smoothstep01((cosn - kMergeCosZero) / (kMergeCos - kMergeCosZero));
-        phi *= bed_free;
+        phi *= bed_free * held[k - k0] * held[k2 - k0];
         copies[k - k0] += phi;
         copies[k2 - k0] += phi;
       }

@@ -234,5 +234,39 @@ TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
   EXPECT_LT(hi / kd, 1.25);
 }
 
+TEST(Cross, EdgeLyingAcrossTheCentreSquareFeelsOneContact) {
+  // An arm-sized bar (27 x 2 x 3 mm) turned by 0.05 rad about its long axis, so that its
+  // lowest long edge lies level on the cross's top (beyond the bed's tilt window: a
+  // line bed), along the first arm over the centre square (y = 0), sunk 2 um, and slid
+  // along x. The edge feels one line contact, k_n delta (the line bed's overlap is its
+  // mean over the edge), wherever it lies. The second arm's row sees the edge over the
+  // band of its face that the first arm covers: its patch is empty and GJK's point
+  // contact there is the first arm's contact again. Measured before that row yielded
+  // (system.cpp, one_bed_per_plane): k_n delta while the line bed's centroid lay in the
+  // centre square (the merge halved the two), 2 k_n delta once it left it (slid by more
+  // than ~2 mm), a force field with no potential: a pile with such a contact (seed 2 of
+  // PouredColumn under this session's rounding) crept at 9e-8 m/s for ever.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const ParticleType bar = make_composite_type("bar", {cross.pieces[0]}, 770.0);
+  const double tilt = 0.05, delta = 2e-6, kd = 4.5e5 * delta;
+  const Quat q(Eigen::AngleAxisd(tilt, Vec3::UnitX()));
+  // The lowest core edge: local (y, z) = (-0.9, -1.4) mm (crust 0.1 mm).
+  const double ey = -0.9e-3 * std::cos(tilt) + 1.4e-3 * std::sin(tilt);
+  const double ez = -0.9e-3 * std::sin(tilt) - 1.4e-3 * std::cos(tilt);
+  double lo = 1e300, hi = -1e300, lo_s = 0, hi_s = 0;
+  for (double shift = 0.0; shift <= 8e-3 + 1e-12; shift += 0.25e-3) {
+    // The edge at y = 0, its core delta into the reach of the cross's core top (1.4 mm
+    // + the two crusts).
+    const System sys = probe_system(cross, bar, Vec3(shift, -ey, 1.6e-3 - delta - ez), q);
+    const double fz = sys.store.f[sys.store.index_of_id[1]].z();
+    if (fz < lo) lo = fz, lo_s = shift;
+    if (fz > hi) hi = fz, hi_s = shift;
+  }
+  std::printf("edge across the centre square: F_z / k_n delta from %.6f (slid %.2e) to %.6f "
+              "(%.2e)\n", lo / kd, lo_s, hi / kd, hi_s);
+  EXPECT_NEAR(lo / kd, 1.0, 1e-3);
+  EXPECT_NEAR(hi / kd, 1.0, 1e-3);
+}
+
 }  // namespace
 }  // namespace tangle
