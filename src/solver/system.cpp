@@ -495,15 +495,13 @@ void System::generic_contacts(NarrowStats& st) {
       plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
-    // How deep the contact point of row i lies within another piece of its incident body
-    // (or, reference = true, of its reference body).
-    auto buried = [&](std::uint32_t i, bool reference = false) {
+    // How deep the contact point of row i lies within another piece of its incident body.
+    auto buried = [&](std::uint32_t i) {
       const CrustContact& c = cc[i];
       const PairContact& pc = cs.pairs[k0 + i];
-      const bool on_a = (c.ref_b != 0) != reference;
-      const std::uint32_t body = on_a ? a : b;
-      const ParticleType& t = on_a ? ta : tb;
-      const std::uint16_t own = on_a ? pc.pa : pc.pb;
+      const std::uint32_t body = c.ref_b ? a : b;
+      const ParticleType& t = c.ref_b ? ta : tb;
+      const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
       const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
       double beta = 0.0;
       for (std::size_t j = 0; j < t.pieces.size(); ++j) {
@@ -515,21 +513,47 @@ void System::generic_contacts(NarrowStats& st) {
     };
     // A row whose patch is empty because its incident feature lies over the band of its
     // reference face that another piece of the reference body covers (FaceSplit: the
-    // cross's centre square) is a point contact there that the other piece's row
-    // carries already, as a bed, a line or a point: it yields, by a smoothstep of how
-    // deep its point lies in that piece (1 inside, 0 one crust outside), and the merge
-    // below leaves it out by the same weight. Measured before (seed 2 of
-    // CrossSettling/PouredColumn with this session's narrow-phase rounding): an arm's
-    // edge lying across another cross's centre square at 0.05 rad felt the line bed of
-    // the covering arm's row and this row's GJK point on top, the merge sharing them by
-    // where their points lay (0.5 mm apart, one in the square and one not); that pair's
-    // contacts did +4.8e-13 J of work per 0.05 s and the pile crept at 9e-8 m/s for ever.
+    // cross's centre square) is a point contact there that the covering piece's row
+    // carries already, as a bed, a line or a point of its patch. It yields to that row by
+    // a smoothstep of how deep its point lies in the covering piece (1 inside, 0 one
+    // crust outside) times min(1, the covering row's overlap / its own): all of it where
+    // the covering row holds the same feature as deep, nothing where no such row is in
+    // contact (an edge at the rim of the face, measured in seed 12: yielding there made
+    // a bang-bang force and a pile rocking at 1e-4 m/s). The merge below leaves it out by
+    // the same weight. Measured before (seed 2 of CrossSettling/PouredColumn with this
+    // session's narrow-phase rounding): an arm's edge lying across another cross's centre
+    // square at 0.05 rad felt the line bed of the covering arm's row and this row's GJK
+    // point on top, the merge sharing them by where their points lay (0.5 mm apart, one
+    // in the square and one not); that pair's contacts did +4.8e-13 J of work per 0.05 s
+    // and the pile crept at 9e-8 m/s for ever.
+    auto covered = [&](std::uint32_t i) {
+      const CrustContact& c = cc[i];
+      const PairContact& pc = cs.pairs[k0 + i];
+      const bool ref_a = c.ref_b == 0;
+      const std::uint32_t body = ref_a ? a : b;
+      const ParticleType& t = ref_a ? ta : tb;
+      const std::uint16_t own = ref_a ? pc.pa : pc.pb, inc = ref_a ? pc.pb : pc.pa;
+      const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
+      double w = 0.0;
+      for (std::uint32_t j = 0; j < nk; ++j) {
+        const CrustContact& cj = cc[j];
+        const PairContact& pj = cs.pairs[k0 + j];
+        const std::uint16_t cover = ref_a ? pj.pa : pj.pb, inc_j = ref_a ? pj.pb : pj.pa;
+        if (j == i || inc_j != inc || cover == own || cj.status != ContactStatus::Contact ||
+            !(cj.bed_area > 0.0))
+          continue;
+        const double tol = t.pieces[cover].shape.crust;
+        const double beta = smoothstep01(1.0 + piece_inside_depth(t.pieces[cover], l, tol) / tol);
+        w = std::max(w, beta * std::min(1.0, cj.delta / c.delta));
+      }
+      return w;
+    };
     for (std::uint32_t i = 0; i < nk; ++i) {
       CrustContact& c = cc[i];
       if (done[i] || c.bed_area > 0.0) continue;
-      const double beta = buried(i, true);
-      if (!(beta > 0.0)) continue;
-      held[i] = 1.0 - beta;
+      const double w = covered(i);
+      if (!(w > 0.0)) continue;
+      held[i] = 1.0 - w;
       c.delta *= held[i];
       if (!(c.delta > 0.0)) {
         c.status = ContactStatus::Separated;
