@@ -108,6 +108,9 @@ TEST(CrossSettling, TiltedCrossComesToRestFlatAndStopsSpinning) {
 // springs' energy M^2 / (2 k_t rho^2) rising as their patches shrank at each rock), the
 // others at rest after 0.36 to 2.82 s. (A settled 60-cross column stepped on for 1.4 s
 // after rest stays at 5e-13 m/s, the round-off floor.)
+// Session 9, with empty rows over a covered band yielding (system.cpp, one_bed_per_plane):
+// seeds 1-12 at rest after 0.34 to 0.85 s, then 1.8e-14 to 6.0e-13 m/s. Without it, seed 2
+// under that session's patch rounding crept at 9e-8 m/s for ever (docs/validation.md).
 class PouredColumn : public ::testing::TestWithParam<int> {};
 
 TEST_P(PouredColumn, ThirtyCrossesComeToRestAndStay) {
