@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -310,7 +311,12 @@ class Runner {
         else if (tp >= c_.settle_t_max) open_gate("t_max");
         break;
       case Phase::Run:
-        if (tp > c_.run_t_min && d.mean_speed < c_.run_rest_speed) finish("rest");
+        // At rest: the mean speed below rest_speed and no particle faster than ten times
+        // it (measured: a demo column fracturing had its mean speed dip below 2e-3 m/s at
+        // 0.16 s while crosses still slid at 6 cm/s; it went on to (L_inf - L0)/L0 = 1.1).
+        if (tp > earliest_rest(c_, st_.h0, sys_.params.gravity.norm()) &&
+            d.mean_speed < c_.run_rest_speed && d.max_speed < 10.0 * c_.run_rest_speed)
+          finish("rest");
         else if (tp >= c_.run_t_max) finish("t_max");
         break;
       case Phase::Done:
@@ -608,6 +614,19 @@ class Runner {
 };
 
 }  // namespace
+
+double earliest_rest(const CaseConfig& c, double h0, double g) {
+  double clear = 0.0;  // the gate gone: instantly removed, or lifted past h0 + 1 cm
+  if (c.gate == GateMotion::Lift && c.gate_acceleration > 0.0 && c.gate_max_speed > 0.0) {
+    const double rise = h0 + 0.01;
+    const double t_acc = c.gate_max_speed / c.gate_acceleration;
+    const double z_acc = 0.5 * c.gate_acceleration * t_acc * t_acc;
+    clear = rise <= z_acc ? std::sqrt(2.0 * rise / c.gate_acceleration)
+                          : t_acc + (rise - z_acc) / c.gate_max_speed;
+  }
+  const double collapse = g > 0.0 && h0 > 0.0 ? std::sqrt(h0 / g) : 0.0;
+  return std::max(c.run_t_min, clear + collapse);
+}
 
 RunSummary run_case(const CaseConfig& c, const RunOptions& opt) {
   Runner r(c, c.output_dir);

@@ -53,6 +53,14 @@ void build_case(const CaseConfig& c, System& sys, std::mt19937_64& rng);
 // Runs the whole schedule from the start; writes into c.output_dir.
 RunSummary run_case(const CaseConfig& c, const RunOptions& opt);
 
+// The earliest time after the gate opens [s] at which the run may end at rest: [run]
+// t_min, and not before a lifted gate has cleared the column of height h0 [m] (it is
+// gone once its bottom is 1 cm above it) and the column has had one collapse time
+// sqrt(h0 / g) to start moving. (With t_min alone, 0.05 s, a demo column 4.9 cm high was
+// declared at rest at 0.05 s, its gate just gone and its crosses not yet moving; given
+// the time it fractured, (L_inf - L0)/L0 = 1.1.) g: the gravity's magnitude [m/s^2].
+double earliest_rest(const CaseConfig& c, double h0, double g);
+
 // Continues a run from a checkpoint file, or from the newest valid checkpoint of a run
 // directory. `output_dir` empty: the run directory the checkpoint belongs to.
 // `threads` > 0 overrides the case's thread count (the bits do not depend on it).

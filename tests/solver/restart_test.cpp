@@ -184,6 +184,29 @@ std::string read_file(const fs::path& p) {
   return s.str();
 }
 
+TEST(DamBreak, RunEndsAtRestOnlyAfterTheGateClearedTheColumn) {
+  // The gate lifted at 43 m/s^2 up to 3 m/s is gone once its bottom is 1 cm above the
+  // column: for H0 = 4.92 cm after sqrt(2 (0.0592 m) / 43) = 0.0525 s, then one collapse
+  // time sqrt(H0 / g) = 0.0708 s more.
+  CaseConfig c;
+  c.gate = GateMotion::Lift;
+  c.gate_acceleration = 43.0;
+  c.gate_max_speed = 3.0;
+  c.run_t_min = 0.05;
+  EXPECT_NEAR(earliest_rest(c, 0.0492, 9.81),
+              std::sqrt(2.0 * 0.0592 / 43.0) + std::sqrt(0.0492 / 9.81), 1e-12);
+  // A column taller than the gate's acceleration run (3^2 / (2 43) = 0.105 m): then at 3 m/s.
+  EXPECT_NEAR(earliest_rest(c, 0.2, 9.81),
+              3.0 / 43.0 + (0.21 - 4.5 / 43.0) / 3.0 + std::sqrt(0.2 / 9.81), 1e-12);
+  // A gate removed at once: the collapse time alone, or t_min where it is longer.
+  c.gate = GateMotion::Instant;
+  EXPECT_NEAR(earliest_rest(c, 0.0492, 9.81), std::sqrt(0.0492 / 9.81), 1e-12);
+  EXPECT_DOUBLE_EQ(earliest_rest(c, 0.001, 9.81), 0.05);
+  c.run_t_min = 1.0;
+  c.gate = GateMotion::Lift;
+  EXPECT_DOUBLE_EQ(earliest_rest(c, 0.0492, 9.81), 1.0);
+}
+
 TEST(Restart, SpheresResumeGivesTheSameBits) {
   const fs::path d = scratch("spheres");
   const CaseConfig c = write_case(d, spheres_case(300));
