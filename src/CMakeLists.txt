@@ -3,6 +3,7 @@ add_library(tangle_core
   model/particle_store.cpp
   broadphase/cell_grid.cpp
   contacts/contact_set.cpp
+  contacts/narrow_phase.cpp
   solver/system.cpp
   solver/sphere_forces.cpp
   io/case_file.cpp

@@ -350,17 +350,6 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
          std::isfinite(out.mean_p);
 }
 
-// One whole reference face (half sizes hu, hv about o) and one whole incident face.
-inline bool face_patch(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e, double hu,
-                       double hv, bool bounded, const std::array<Vec3, 4>& corners, double reach,
-                       double crust_ref, double crust_inc, PatchGeometry& out,
-                       bool need_area = true, bool need_p = true) {
-  PatchSums s;
-  face_patch_add(o, eu, ev, e, -hu, hu, -hv, hv, bounded, corners, reach, need_area, need_p, s);
-  return face_patch_finish(s, o, eu, ev, e, reach, crust_ref, crust_inc, out, need_area, need_p);
-}
-
-
 // Line contacts: an edge lying on a face (or on a wall), e.g. a bar leaning on the
 // edge of another, or a bar balanced on its edge. Measured: a bar leaning on the top
 // edge of a bar standing on its narrow face kept rocking at 1e-5 m/s, its contact

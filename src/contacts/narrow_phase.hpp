@@ -87,12 +87,12 @@ inline Pose piece_pose(const Vec3& x, const Mat3& r, const Piece& p) {
   return Pose{x + r * p.position, r * p.rotation};
 }
 
-// The cheap rejects of a piece pair that is not a sphere pair, for the force loop to
-// take inline before it calls piece_contact_rest: 57 % of the dense packing's piece
-// pairs are rejects, and through piece_contact each one cost a call, a GjkResult and a
+// The cheap rejects of a piece pair that is not a sphere pair: true when the bounding
+// spheres are apart or the cached axis still separates a box pair, with the cache
+// updates. piece_contact takes them inline and calls the rest of the narrow phase out
+// of line (piece_contact_rest): 57 % of the dense packing's piece pairs are such
+// rejects, and through one out-of-line call each cost a call, a GjkResult and a
 // CrustContact built (callgrind: 295 instructions a reject, with the rare GJK ones).
-// True when the bounding spheres are apart or the cached axis still separates a box
-// pair, with piece_contact's cache updates.
 inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
                               std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
   if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius)) {
@@ -115,8 +115,9 @@ inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, 
   return false;
 }
 
-// Piece pair, past piece_pair_culled (not a sphere pair).
-inline CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
+// Piece pair, past piece_pair_culled (not a sphere pair); in narrow_phase.cpp, out of
+// line by construction.
+CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
                                 std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st);
 
 // Piece pair. `axis` is the cached separating axis of a box pair (-1: none);
@@ -137,66 +138,6 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
   }
   if (piece_pair_culled(pa, xa, pb, xb, axis, simplex, st)) return CrustContact{};
   return piece_contact_rest(pa, xa, pb, xb, axis, simplex, st);
-}
-
-inline CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb,
-                                       const Pose& xb, std::int8_t& axis, std::uint32_t& simplex,
-                                       NarrowStats& st) {
-  if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
-    // A pair GJK resolved last step (it holds a simplex) is touching or nearly so: the
-    // 15-axis test would not reject it, so go straight to the warm GJK (the decision
-    // hangs on the cached state alone, which the checkpoint carries).
-    if (simplex == 0) {
-      const BoxSatResult s = box_sat(pa.half_extents, xa, pb.half_extents, xb, 0.0);
-      if (s.separated) {
-        axis = static_cast<std::int8_t>(s.axis);
-        ++st.sat_full;
-        return CrustContact{};
-      }
-    }
-    axis = -1;
-  }
-  GjkResult g;
-  const bool box_pair = pa.kind == PieceKind::Box && pb.kind == PieceKind::Box;
-  int face_axis = simplex & kSimplexFaceFlag ? static_cast<int>((simplex >> 27) & 15u) : -1;
-  if (box_pair && box_face_distance(pa.shape.core_half_extents, xa, pb.shape.core_half_extents, xb,
-                                    g, face_axis)) {
-    // Exact (box_distance.hpp); last step's simplex stays for when GJK is needed again.
-    ++st.face;
-    simplex = (simplex & kSimplexBits) | kSimplexFaceFlag | static_cast<std::uint32_t>(face_axis) << 27;
-  } else {
-    ++st.gjk;
-    // Warm start from last step's simplex (84 ns against 345 cold, measured); a
-    // normal-only warm start measured slower than cold (6.1 against 5.1 iterations).
-    const bool cacheable = simplex_encodable(pa) && simplex_encodable(pb);
-    const bool warm = cacheable && (simplex & 7u) != 0;
-    g = warm ? gjk_distance(pa.shape, xa, pb.shape, xb, decode_simplex(simplex, pa, pb))
-             : gjk_distance(pa.shape, xa, pb.shape, xb);
-    if (cacheable) {
-      ++(warm ? st.gjk_warm : st.gjk_cold);
-      simplex = g.intersecting ? 0u : encode_simplex(g.simplex);
-    } else {
-      ++st.gjk_cold;
-    }
-  }
-  CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
-  if (c.status == ContactStatus::CoresIntersect) {
-    ++st.fallback;
-    c = ccd_crust_contact(pa.shape, xa, pb.shape, xb);
-  }
-  // Two boxes that came apart go back to the separating-axis tests next step (a warm
-  // simplex would keep them on GJK for as long as their bounding spheres overlap), once
-  // their sharp boxes are certain to be apart: those lie within sqrt(3) crusts of the
-  // cores, so a core distance beyond sqrt(3) (r_a + r_b) guarantees a separating axis
-  // (nearer, the 15-axis test would fail and a cold GJK follow).
-  if (box_pair && !g.intersecting && g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
-    simplex = 0;
-  // Flat contacts of two boxes: the overlap patch, not GJK's witness (contact_patch.hpp).
-  if (c.status == ContactStatus::Contact && box_pair)
-    box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
-                  pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
-                  pb.has_face_split ? pb.face_split.data() : nullptr);
-  return c;
 }
 
 // Calls f(world point) for each vertex of a polytope core within a hair (1e-9 of the

@@ -495,6 +495,11 @@ void System::generic_contacts(NarrowStats& st) {
       plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
+    // How far inside piece p the body-frame point l lies: 1 inside, 0 one crust outside.
+    auto inside = [](const Piece& p, const Vec3& l) {
+      const double tol = p.shape.crust;
+      return smoothstep01(1.0 + piece_inside_depth(p, l, tol) / tol);
+    };
     // How deep the contact point of row i lies within another piece of its incident body.
     auto buried = [&](std::uint32_t i) {
       const CrustContact& c = cc[i];
@@ -504,11 +509,8 @@ void System::generic_contacts(NarrowStats& st) {
       const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
       const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
       double beta = 0.0;
-      for (std::size_t j = 0; j < t.pieces.size(); ++j) {
-        if (j == own) continue;
-        const double tol = t.pieces[j].shape.crust;
-        beta = std::max(beta, smoothstep01(1.0 + piece_inside_depth(t.pieces[j], l, tol) / tol));
-      }
+      for (std::size_t j = 0; j < t.pieces.size(); ++j)
+        if (j != own) beta = std::max(beta, inside(t.pieces[j], l));
       return beta;
     };
     // A row whose patch is empty because its incident feature lies over the band of its
@@ -542,9 +544,7 @@ void System::generic_contacts(NarrowStats& st) {
         if (j == i || inc_j != inc || cover == own || cj.status != ContactStatus::Contact ||
             !(cj.bed_area > 0.0))
           continue;
-        const double tol = t.pieces[cover].shape.crust;
-        const double beta = smoothstep01(1.0 + piece_inside_depth(t.pieces[cover], l, tol) / tol);
-        w = std::max(w, beta * std::min(1.0, cj.delta / c.delta));
+        w = std::max(w, inside(t.pieces[cover], l) * std::min(1.0, cj.delta / c.delta));
       }
       return w;
     };
@@ -715,19 +715,9 @@ void System::generic_contacts(NarrowStats& st) {
       const PairContact& pc = cs.pairs[k];
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
-      const Pose& xa = poses[piece_offset_[a] + pc.pa];
-      const Pose& xb = poses[piece_offset_[b] + pc.pb];
-      // The cull inline, the rest of the narrow phase out of line (piece_contact's order).
-      if (pa.kind != PieceKind::Sphere || pb.kind != PieceKind::Sphere) {
-        if (piece_pair_culled(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st))
-          new (&cc[k - k0]) CrustContact();
-        else
-          new (&cc[k - k0]) CrustContact(
-              piece_contact_rest(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st));
-      } else {
-        new (&cc[k - k0])
-            CrustContact(piece_contact(pa, xa, pb, xb, cs.pair_axis[k], cs.pair_simplex[k], st));
-      }
+      new (&cc[k - k0]) CrustContact(piece_contact(pa, poses[piece_offset_[a] + pc.pa], pb,
+                                                   poses[piece_offset_[b] + pc.pb],
+                                                   cs.pair_axis[k], cs.pair_simplex[k], st));
     }
     double copies[kMaxPieces * kMaxPieces], held[kMaxPieces * kMaxPieces];
     for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = held[k - k0] = 1.0;
