@@ -115,7 +115,10 @@ struct SphereLanes {
     // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
     in[HX][j] = h.delta_t.x(); in[HY][j] = h.delta_t.y(); in[HZ][j] = h.delta_t.z();
     in[PX][j] = h.n_prev.x(); in[PY][j] = h.n_prev.y(); in[PZ][j] = h.n_prev.z();
-    in[FRESH][j] = was_active ? 0.0 : 1.0;
+    // 1.0 or 0.0 by a conversion, not a branch: was_active is a coin toss per row, and
+    // GCC compiled the conditional as a jump (callgrind: 1.6 mispredictions per
+    // particle-step, half of the step's).
+    in[FRESH][j] = static_cast<double>(!was_active);
   }
   void uniform(double r, const ContactCoeffs& c) {
     for (int j = 0; j < L; ++j) {
