@@ -312,7 +312,10 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
     if (sphere_out.capacity() < np + 1) std::vector<SphereOutput>().swap(sphere_out);
     sphere_out.reserve(np + 1);
     sphere_out.resize(np + 1);
-    sphere_out.back() = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
+    // Every row zero, the extra one at np included: the lean gather reads a row whether
+    // it touches or not, and the force loop zeroes a row again when its contact ends.
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+    for (std::size_t k = 0; k <= np; ++k) sphere_out[k] = SphereOutput{Vec3::Zero(), Vec3::Zero(), 0.0};
   } else {
     pair_axis.assign(np, -1);
     pair_simplex.assign(np, 0u);
@@ -405,20 +408,28 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
 
   // Transposed list, rows sorted by stable keys so that a particle's forces are
   // summed in an order that depends on ids only.
+  // The lean layout pads each particle's list to a multiple of kIncidenceBlock with the
+  // zero row's code 2 np (side a), so that its gather runs whole blocks: the loop's
+  // trip count then takes one of a few values instead of ~8 (a particle has 0 to ~12
+  // incidences), and its exit is mispredicted less often.
+  const std::uint32_t block = lean ? kIncidenceBlock : 1;
   inc_start.assign(n + 1, 0);
   for (const PairContact& p : pairs) {
     ++inc_start[p.a + 1];
     ++inc_start[p.b + 1];
   }
-  for (std::size_t i = 0; i < n; ++i) inc_start[i + 1] += inc_start[i];
-  inc.resize(2 * pairs.size());
-  {
-    std::vector<std::uint32_t> cursor(inc_start.begin(), inc_start.end() - 1);
-    for (std::uint32_t k = 0; k < pairs.size(); ++k) {
-      inc[cursor[pairs[k].a]++] = 2 * k;
-      inc[cursor[pairs[k].b]++] = 2 * k + 1;
-    }
+  for (std::size_t i = 0; i < n; ++i)
+    inc_start[i + 1] = inc_start[i] + (inc_start[i + 1] + block - 1) / block * block;
+  inc.resize(inc_start[n]);
+  std::vector<std::uint32_t> cursor(inc_start.begin(), inc_start.end() - 1);
+  for (std::uint32_t k = 0; k < pairs.size(); ++k) {
+    inc[cursor[pairs[k].a]++] = 2 * k;
+    inc[cursor[pairs[k].b]++] = 2 * k + 1;
   }
+  if (lean)
+    for (std::size_t i = 0; i < n; ++i)
+      std::fill(inc.begin() + cursor[i], inc.begin() + inc_start[i + 1],
+                static_cast<std::uint32_t>(2 * pairs.size()));
   auto key = [&](std::uint32_t code) {
     const PairContact& p = pairs[code >> 1];
     const bool side_b = code & 1u;
@@ -429,7 +440,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   };
 #pragma omp parallel for schedule(dynamic, 256) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i)
-    std::sort(inc.begin() + inc_start[i], inc.begin() + inc_start[i + 1],
+    std::sort(inc.begin() + inc_start[i], inc.begin() + cursor[i],
               [&](std::uint32_t x, std::uint32_t y) { return key(x) < key(y); });
 
   if (!lean) {

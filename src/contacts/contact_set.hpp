@@ -184,6 +184,9 @@ class ContactSet {
 
   // Transposed pair list: for particle i, inc[inc_start[i] .. inc_start[i+1]) are
   // 2 * pair + side (side 0: i is a), sorted by (partner id, own piece, partner piece).
+  // The lean layout pads each list to a multiple of kIncidenceBlock with 2 * pairs.size(),
+  // the code of sphere_out's zero row.
+  static constexpr std::uint32_t kIncidenceBlock = 4;
   std::vector<std::uint32_t> inc_start;
   std::vector<std::uint32_t> inc;
 

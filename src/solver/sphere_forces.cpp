@@ -246,7 +246,7 @@ void System::sphere_forces(bool kick) {
   ContactSet& cs = contacts;
   const KickCoeffs* kc = kick_coeffs();
   const SphereOutput* sout = cs.sphere_out.data();
-  const std::uint32_t none = static_cast<std::uint32_t>(np);  // the lean layout's zero row
+  const SphereOutput zero_out{Vec3::Zero(), Vec3::Zero(), 0.0};  // a lean row not touching
   // Rolling friction needs the full rows (m_k, and a torque that is not -s n x f).
   using History = std::conditional_t<Rolling, ContactHistory, TangentialHistory>;
   History* hist;
@@ -295,6 +295,8 @@ void System::sphere_forces(bool kick) {
           const std::size_t ci = Uniform ? 0 : static_cast<std::size_t>(type[a]) * nt + type[b];
           q.template load<Uniform>(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb,
                                    v[a] - v[b], w[a], w[b], hist[k], active[k] != 0, pp[ci]);
+          // A contact that ends leaves a zero row for the gather (rare: predicted).
+          if (active[k] > touching) cs.sphere_out[k] = zero_out;
           active[k] = touching;
           cnt += touching;
           if (cnt == L) {
@@ -323,8 +325,11 @@ void System::sphere_forces(bool kick) {
         const double rsum = ra + rb;
         const double dist2 = d.squaredNorm();
         if (dist2 >= rsum * rsum || dist2 == 0.0) {
+          if constexpr (Rolling)
+            cs.pair_slot[k] = ContactSet::kZeroSlot;
+          else if (active[k])
+            cs.sphere_out[k] = zero_out;  // a zero row for the gather
           active[k] = 0;
-          if constexpr (Rolling) cs.pair_slot[k] = ContactSet::kZeroSlot;
           continue;
         }
         const double dist = std::sqrt(dist2);
@@ -401,20 +406,22 @@ void System::sphere_forces(bool kick) {
       if constexpr (!Rolling) {
         // The lean gather below in 4-wide registers: (f, nxf.x) and (nxf, delta/2) of a
         // row are each four contiguous doubles, the fourth lane unused. Every used lane
-        // does the scalar loop's operations in its order: the same bits.
+        // does the scalar loop's operations in its order: the same bits. The list comes
+        // in whole blocks (padded with the zero row), so the inner loop is unrolled.
         __m256d f4 = _mm256_setzero_pd(), t4 = _mm256_setzero_pd();
         const __m256d vri = _mm256_set1_pd(ri);
-        for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
-          const std::uint32_t code = cs.inc[r];
-          const std::uint32_t k = code >> 1;
-          const std::uint32_t touching = 0u - static_cast<std::uint32_t>(active[k] != 0);
-          const SphereOutput& o = sout[(k & touching) | (none & ~touching)];
-          const __m256d side = _mm256_set1_pd(1.0 - 2.0 * static_cast<double>(code & 1u));
-          const __m256d of = _mm256_loadu_pd(o.f.data());
-          const __m256d on = _mm256_loadu_pd(o.nxf.data());  // n x f, delta/2
-          const __m256d sc = _mm256_permute4x64_pd(on, 0xFF) - vri;
-          f4 = f4 + side * of;
-          t4 = t4 + sc * on;
+        constexpr std::uint32_t B = ContactSet::kIncidenceBlock;
+        for (std::uint32_t r0 = cs.inc_start[i]; r0 < cs.inc_start[i + 1]; r0 += B) {
+          for (std::uint32_t r = r0; r < r0 + B; ++r) {
+            const std::uint32_t code = cs.inc[r];
+            const SphereOutput& o = sout[code >> 1];
+            const __m256d side = _mm256_set1_pd(1.0 - 2.0 * static_cast<double>(code & 1u));
+            const __m256d of = _mm256_loadu_pd(o.f.data());
+            const __m256d on = _mm256_loadu_pd(o.nxf.data());  // n x f, delta/2
+            const __m256d sc = _mm256_permute4x64_pd(on, 0xFF) - vri;
+            f4 = f4 + side * of;
+            t4 = t4 + sc * on;
+          }
         }
         alignas(32) double fb[4], tb[4];
         _mm256_store_pd(fb, f4);
@@ -427,16 +434,15 @@ void System::sphere_forces(bool kick) {
         cs.add_pair_outputs(i, fsum, tsum);  // full rows: only touching contacts have one
       } else {
         for (std::uint32_t r = cs.inc_start[i]; r < cs.inc_start[i + 1]; ++r) {
-          const std::uint32_t code = cs.inc[r];
-          const std::uint32_t k = code >> 1;
           // Without a branch: touching or not, and side a or b, are both close to a
           // coin toss per incidence (42 % of the rows do not touch), and mispredicted
-          // branches cost more than the arithmetic. A row not touching reads the zero
-          // row at np (adding zeros leaves the sums' bits as they are); side b adds
+          // branches cost more than the arithmetic. A row not touching is a zero row
+          // (the pair loop zeroes it when its contact ends; the padding reads the one
+          // at np), and adding zeros leaves the sums' bits as they are; side b adds
           // (-1) f, which is exactly fsum - f. The torque -s (n x f) with
           // s = r - delta/2 is written (delta/2 - r) (n x f): the same bits.
-          const std::uint32_t touching = 0u - static_cast<std::uint32_t>(active[k] != 0);
-          const SphereOutput& o = sout[(k & touching) | (none & ~touching)];
+          const std::uint32_t code = cs.inc[r];
+          const SphereOutput& o = sout[code >> 1];
           const double side = 1.0 - 2.0 * static_cast<double>(code & 1u);
           fsum += side * o.f;
           tsum += (o.half_delta - ri) * o.nxf;
