@@ -248,6 +248,23 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
       group_start[k] = static_cast<std::uint32_t>(k);
     }
     group_start[ncand] = static_cast<std::uint32_t>(ncand);
+    // Within each block of kTouchBlock rows, the pairs that touch now come first (a
+    // stable partition): until the next rebuild the force loop's branch on touching
+    // then changes about twice per block, so it is predicted, and the rows that do
+    // not touch (~40 % in a settled packing) cost only their distance test. Blocks
+    // keep the rows' order by cell (locality) and every thread's share of the
+    // touching rows even. The order of rows changes no result: each row's law sees
+    // its own inputs only, and the gather sums in id order (inc below).
+    const std::size_t nblocks = (ncand + kTouchBlock - 1) / kTouchBlock;
+#pragma omp parallel for schedule(static) if (ncand >= kMinParallel)
+    for (std::size_t blk = 0; blk < nblocks; ++blk) {
+      const auto first = pairs.begin() + static_cast<std::ptrdiff_t>(blk * kTouchBlock);
+      const auto last = pairs.begin() + static_cast<std::ptrdiff_t>(std::min(ncand, (blk + 1) * kTouchBlock));
+      std::stable_partition(first, last, [&](const PairContact& p) {
+        const double rsum = types[s.type[p.a]].bounding_radius + types[s.type[p.b]].bounding_radius;
+        return (s.x[p.a] - s.x[p.b]).squaredNorm() < rsum * rsum;
+      });
+    }
   }
   if (owned) {
     std::vector<IndexPair>().swap(*owned);

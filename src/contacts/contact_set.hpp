@@ -187,6 +187,8 @@ class ContactSet {
   // The lean layout pads each list to a multiple of kIncidenceBlock with 2 * pairs.size(),
   // the code of sphere_out's zero row.
   static constexpr std::uint32_t kIncidenceBlock = 4;
+  // The lean rows come in blocks of this many, touching rows first (build_rows).
+  static constexpr std::size_t kTouchBlock = 1024;
   std::vector<std::uint32_t> inc_start;
   std::vector<std::uint32_t> inc;
 

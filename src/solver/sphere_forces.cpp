@@ -288,17 +288,22 @@ void System::sphere_forces(bool kick) {
           const Vec3 d = x[a] - x[b];
           const double rsum = ra + rb;
           const double dist2 = d.squaredNorm();
-          // Without a branch on the test (42 % of the rows do not touch: a coin toss for
-          // the predictor): every row is written into the next lane, and only a touching
-          // one advances the queue.
+          // The rows that touched at the rebuild come first in each block of
+          // ContactSet::kTouchBlock, so this branch is predicted: a row that does not
+          // touch costs its distance test only.
           const bool touching = (dist2 < rsum * rsum) & (dist2 != 0.0);
+          if (!touching) {
+            if (active[k]) {  // the contact ended: a zero row for the gather
+              cs.sphere_out[k] = zero_out;
+              active[k] = 0;
+            }
+            continue;
+          }
           const std::size_t ci = Uniform ? 0 : static_cast<std::size_t>(type[a]) * nt + type[b];
           q.template load<Uniform>(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb,
                                    v[a] - v[b], w[a], w[b], hist[k], active[k] != 0, pp[ci]);
-          // A contact that ends leaves a zero row for the gather (rare: predicted).
-          if (active[k] > touching) cs.sphere_out[k] = zero_out;
-          active[k] = touching;
-          cnt += touching;
+          active[k] = 1;
+          ++cnt;
           if (cnt == L) {
             q.eval(dt, hist, cs.sphere_out.data(), L);
             cnt = 0;
