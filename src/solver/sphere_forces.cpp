@@ -61,6 +61,7 @@ struct LaneIsa {  // eight lanes of an AVX-512 register
   static M gt(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
   static M ne(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_NEQ_OQ); }
   static V sel(M m, V a, V b) { return _mm512_mask_blend_pd(m, b, a); }  // m ? a : b
+  static bool any(M m) { return m != 0; }
 };
 #elif defined(__AVX2__)
 #define TANGLE_SPHERE_LANES 1
@@ -78,6 +79,7 @@ struct LaneIsa {  // four lanes of an AVX2 register
   static M gt(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
   static M ne(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_NEQ_OQ); }
   static V sel(M m, V a, V b) { return _mm256_blendv_pd(b, a, m); }  // m ? a : b
+  static bool any(M m) { return _mm256_movemask_pd(m) != 0; }
 };
 #else
 #define TANGLE_SPHERE_LANES 0  // no vector ISA: the scalar loop
@@ -191,16 +193,20 @@ struct SphereLanes {
     V ftx = mkt * ddx - etat * tx, fty = mkt * ddy - etat * ty, ftz = mkt * ddz - etat * tz;
     const V ft2 = (ftx * ftx + fty * fty) + ftz * ftz;
     const M sat = LaneIsa::gt(ft2, fmax * fmax);
-    const V s = sel(sat, LaneIsa::sqrt(ft2), one);
-    const V kts = sel(sat, kt, one);
-    const V ux = ftx / s, uy = fty / s, uz = ftz / s;
-    const V mf = zero - fmax;
-    ddx = sel(sat, (mf * ux - etat * tx) / kts, ddx);
-    ddy = sel(sat, (mf * uy - etat * ty) / kts, ddy);
-    ddz = sel(sat, (mf * uz - etat * tz) / kts, ddz);
-    ftx = sel(sat, fmax * ux, ftx);
-    fty = sel(sat, fmax * uy, fty);
-    ftz = sel(sat, fmax * uz, ftz);
+    // Six of the law's ten divisions and a sqrt, only for a queue with a sliding lane
+    // (~5 % of the contacts slide; the divider is the busiest unit of this loop).
+    if (LaneIsa::any(sat)) {
+      const V s = sel(sat, LaneIsa::sqrt(ft2), one);
+      const V kts = sel(sat, kt, one);
+      const V ux = ftx / s, uy = fty / s, uz = ftz / s;
+      const V mf = zero - fmax;
+      ddx = sel(sat, (mf * ux - etat * tx) / kts, ddx);
+      ddy = sel(sat, (mf * uy - etat * ty) / kts, ddy);
+      ddz = sel(sat, (mf * uz - etat * tz) / kts, ddz);
+      ftx = sel(sat, fmax * ux, ftx);
+      fty = sel(sat, fmax * uy, fty);
+      ftz = sel(sat, fmax * uz, ftz);
+    }
     const V fx = fn * nx + ftx, fy = fn * ny + fty, fz = fn * nz + ftz;
     const V gx = ny * fz - nz * fy, gy = nz * fx - nx * fz, gz = nx * fy - ny * fx;
 
@@ -420,11 +426,13 @@ void System::sphere_forces(bool kick) {
           for (std::uint32_t r = r0; r < r0 + B; ++r) {
             const std::uint32_t code = cs.inc[r];
             const SphereOutput& o = sout[code >> 1];
-            const __m256d side = _mm256_set1_pd(1.0 - 2.0 * static_cast<double>(code & 1u));
+            // Side b adds -f: the sign bit flipped, exactly (-1) f.
+            const __m256d side = _mm256_castsi256_pd(
+                _mm256_set1_epi64x(static_cast<long long>(code & 1u) << 63));
             const __m256d of = _mm256_loadu_pd(o.f.data());
             const __m256d on = _mm256_loadu_pd(o.nxf.data());  // n x f, delta/2
             const __m256d sc = _mm256_permute4x64_pd(on, 0xFF) - vri;
-            f4 = f4 + side * of;
+            f4 = f4 + _mm256_xor_pd(side, of);
             t4 = t4 + sc * on;
           }
         }
