@@ -86,87 +86,161 @@ struct LaneIsa {  // four lanes of an AVX2 register
 #endif
 
 #if TANGLE_SPHERE_LANES
+// Transposes between rows of four doubles and four lane vectors: rows_to_lanes reads
+// row j at r + j stride (32-byte aligned) and gives f[c][j] = row j's element c;
+// lanes_to_rows is the inverse, one 4-double row per lane. Only moves: no rounding.
+#if defined(__AVX512F__) && !defined(TANGLE_SPHERE_AVX2)
+inline void rows_to_lanes(const double* r, int stride, __m512d f[4]) {
+  auto pair = [&](int j) {  // rows j and j + 4 in one register
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(r + j * stride)),
+                              _mm256_load_pd(r + (j + 4) * stride), 1);
+  };
+  const __m512d z0 = pair(0), z1 = pair(1), z2 = pair(2), z3 = pair(3);
+  const __m512d t0 = _mm512_unpacklo_pd(z0, z1), t1 = _mm512_unpackhi_pd(z0, z1);
+  const __m512d t2 = _mm512_unpacklo_pd(z2, z3), t3 = _mm512_unpackhi_pd(z2, z3);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  f[0] = _mm512_permutex2var_pd(t0, lo, t2);
+  f[1] = _mm512_permutex2var_pd(t1, lo, t3);
+  f[2] = _mm512_permutex2var_pd(t0, hi, t2);
+  f[3] = _mm512_permutex2var_pd(t1, hi, t3);
+}
+inline void lanes_to_rows(__m512d f0, __m512d f1, __m512d f2, __m512d f3, __m256d out[8]) {
+  const __m512d t0 = _mm512_unpacklo_pd(f0, f1), t1 = _mm512_unpackhi_pd(f0, f1);
+  const __m512d t2 = _mm512_unpacklo_pd(f2, f3), t3 = _mm512_unpackhi_pd(f2, f3);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d z[4] = {_mm512_permutex2var_pd(t0, lo, t2), _mm512_permutex2var_pd(t1, lo, t3),
+                        _mm512_permutex2var_pd(t0, hi, t2), _mm512_permutex2var_pd(t1, hi, t3)};
+  for (int j = 0; j < 4; ++j) {
+    out[j] = _mm512_castpd512_pd256(z[j]);
+    out[j + 4] = _mm512_extractf64x4_pd(z[j], 1);
+  }
+}
+#else
+inline void rows_to_lanes(const double* r, int stride, __m256d f[4]) {
+  const __m256d r0 = _mm256_load_pd(r), r1 = _mm256_load_pd(r + stride);
+  const __m256d r2 = _mm256_load_pd(r + 2 * stride), r3 = _mm256_load_pd(r + 3 * stride);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+  f[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  f[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  f[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  f[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+inline void lanes_to_rows(__m256d f0, __m256d f1, __m256d f2, __m256d f3, __m256d out[4]) {
+  const __m256d t0 = _mm256_unpacklo_pd(f0, f1), t1 = _mm256_unpackhi_pd(f0, f1);
+  const __m256d t2 = _mm256_unpacklo_pd(f2, f3), t3 = _mm256_unpackhi_pd(f2, f3);
+  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  out[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+#endif
+
+// Three doubles from p into lanes 0-2 of a register, lane 3 zero (a masked load: p may
+// be the last element of an array).
+inline __m256d load3(const double* p) {
+  return _mm256_maskload_pd(p, _mm256_setr_epi64x(-1, -1, -1, 0));
+}
+
 struct SphereLanes {
   using V = LaneIsa::V;
   using M = LaneIsa::M;
   static constexpr int L = LaneIsa::L;
-  enum : int {
-    DX, DY, DZ, DIST2, RA, RB, VX, VY, VZ, WAX, WAY, WAZ, WBX, WBY, WBZ,
-    HX, HY, HZ, PX, PY, PZ, FRESH, KN, ETAN, KT, ETAT, MU, NF
-  };
-  alignas(64) double in[NF][L];
+  // A touching row is staged as groups of four doubles (one vector store each, 6 or 8
+  // per row instead of 21 or 28 scalar stores into lane arrays), and eval transposes
+  // the groups into lanes:
+  //   D  (d, |d|^2)   V (v_a - v_b, fresh)   WA (w_a, 0)   WB (w_b, 0)
+  //   H0 (delta_t, n_prev.x)   H1 (delta_t.z, n_prev)   (the history row, 48 B, as
+  //   two overlapping loads)   C0 (r_a, r_b, k_n, eta_n)   C1 (k_t, eta_t, mu, 0)
+  enum : int { GD, GV, GWA, GWB, GH0, GH1, GC0, GC1, NG };
+  static constexpr int kStride = 4 * NG;
+  alignas(64) double rows[L][kStride];
   std::uint32_t row[L];
+  double uni[7] = {};  // one type: r_a, r_b, k_n, eta_n, k_t, eta_t, mu for every lane
 
-  // Uniform: one particle type, so one radius and one set of coefficients, written into
-  // every lane once (uniform()) instead of per row.
   template <bool Uniform>
   void load(int j, std::uint32_t k, const Vec3& d, double dist2, double ra, double rb,
-            const Vec3& dv, const Vec3& wa, const Vec3& wb, const TangentialHistory& h,
-            bool was_active, const ContactCoeffs& c) {
+            const double* va, const double* vb, const double* wa, const double* wb,
+            const TangentialHistory& h, bool was_active, const ContactCoeffs& c) {
     row[j] = k;
-    in[DX][j] = d.x(); in[DY][j] = d.y(); in[DZ][j] = d.z();
-    in[DIST2][j] = dist2;
-    if constexpr (!Uniform) {
-      in[RA][j] = ra; in[RB][j] = rb;
-      in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
-      in[MU][j] = c.mu;
-    }
-    in[VX][j] = dv.x(); in[VY][j] = dv.y(); in[VZ][j] = dv.z();
-    in[WAX][j] = wa.x(); in[WAY][j] = wa.y(); in[WAZ][j] = wa.z();
-    in[WBX][j] = wb.x(); in[WBY][j] = wb.y(); in[WBZ][j] = wb.z();
-    // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
-    in[HX][j] = h.delta_t.x(); in[HY][j] = h.delta_t.y(); in[HZ][j] = h.delta_t.z();
-    in[PX][j] = h.n_prev.x(); in[PY][j] = h.n_prev.y(); in[PZ][j] = h.n_prev.z();
+    double* r = rows[j];
+    _mm256_store_pd(r + 4 * GD, _mm256_setr_pd(d.x(), d.y(), d.z(), dist2));
     // 1.0 or 0.0 by a conversion, not a branch: was_active is a coin toss per row, and
     // GCC compiled the conditional as a jump (callgrind: 1.6 mispredictions per
     // particle-step, half of the step's).
-    in[FRESH][j] = static_cast<double>(!was_active);
-  }
-  void uniform(double r, const ContactCoeffs& c) {
-    for (int j = 0; j < L; ++j) {
-      in[RA][j] = r; in[RB][j] = r;
-      in[KN][j] = c.kn; in[ETAN][j] = c.eta_n; in[KT][j] = c.kt; in[ETAT][j] = c.eta_t;
-      in[MU][j] = c.mu;
+    const __m256d fresh = _mm256_set1_pd(static_cast<double>(!was_active));
+    _mm256_store_pd(r + 4 * GV, _mm256_blend_pd(_mm256_sub_pd(load3(va), load3(vb)), fresh, 8));
+    _mm256_store_pd(r + 4 * GWA, load3(wa));
+    _mm256_store_pd(r + 4 * GWB, load3(wb));
+    // A contact new this step starts from delta_t = 0 and n_prev = n (set in eval).
+    const double* hp = h.delta_t.data();
+    _mm256_store_pd(r + 4 * GH0, _mm256_loadu_pd(hp));
+    _mm256_store_pd(r + 4 * GH1, _mm256_loadu_pd(hp + 2));
+    if constexpr (!Uniform) {
+      _mm256_store_pd(r + 4 * GC0, _mm256_setr_pd(ra, rb, c.kn, c.eta_n));
+      _mm256_store_pd(r + 4 * GC1, _mm256_setr_pd(c.kt, c.eta_t, c.mu, 0.0));
     }
   }
+  void uniform(double r, const ContactCoeffs& c) {
+    const double u[7] = {r, r, c.kn, c.eta_n, c.kt, c.eta_t, c.mu};
+    std::copy(u, u + 7, uni);
+  }
   void copy_lane(int j, int from) {
-    for (int f = 0; f < NF; ++f) in[f][j] = in[f][from];
+    std::copy(rows[from], rows[from] + kStride, rows[j]);
     row[j] = row[from];
   }
 
-  static V ld(const double* p) { return LaneIsa::ld(p); }
   static V sel(M m, V a, V b) { return LaneIsa::sel(m, a, b); }
   static V bc(double s) { return LaneIsa::bc(s); }
 
   // Evaluates the L lanes; writes the history and output of the first `used` rows.
+  template <bool Uniform>
   void eval(double dt, TangentialHistory* hist, SphereOutput* out, int used) const {
+    V gd[4], gv[4], gwa[4], gwb[4], gh0[4], gh1[4];
+    rows_to_lanes(&rows[0][4 * GD], kStride, gd);
+    rows_to_lanes(&rows[0][4 * GV], kStride, gv);
+    rows_to_lanes(&rows[0][4 * GWA], kStride, gwa);
+    rows_to_lanes(&rows[0][4 * GWB], kStride, gwb);
+    rows_to_lanes(&rows[0][4 * GH0], kStride, gh0);
+    rows_to_lanes(&rows[0][4 * GH1], kStride, gh1);
+    V ra, rb, kn, etan, kt, etat, mu;
+    if constexpr (Uniform) {
+      ra = bc(uni[0]); rb = bc(uni[1]); kn = bc(uni[2]); etan = bc(uni[3]);
+      kt = bc(uni[4]); etat = bc(uni[5]); mu = bc(uni[6]);
+    } else {
+      V c0[4], c1[4];
+      rows_to_lanes(&rows[0][4 * GC0], kStride, c0);
+      rows_to_lanes(&rows[0][4 * GC1], kStride, c1);
+      ra = c0[0]; rb = c0[1]; kn = c0[2]; etan = c0[3];
+      kt = c1[0]; etat = c1[1]; mu = c1[2];
+    }
     const V zero = LaneIsa::zero();
-    const V dx = ld(in[DX]), dy = ld(in[DY]), dz = ld(in[DZ]);
-    const V dist = LaneIsa::sqrt(ld(in[DIST2]));
+    const V dx = gd[0], dy = gd[1], dz = gd[2];
+    const V dist = LaneIsa::sqrt(gd[3]);
     const V nx = dx / dist, ny = dy / dist, nz = dz / dist;
-    const V ra = ld(in[RA]), rb = ld(in[RB]);
     const V delta = (ra + rb) - dist;
     // Lever arms -sa n and sb n (the midpoint contact point, as in the scalar loop).
     const V hd = bc(0.5) * delta;
     const V sa = ra - hd, sb = rb - hd;
-    const V cx = sa * ld(in[WAX]) + sb * ld(in[WBX]);
-    const V cy = sa * ld(in[WAY]) + sb * ld(in[WBY]);
-    const V cz = sa * ld(in[WAZ]) + sb * ld(in[WBZ]);
+    const V cx = sa * gwa[0] + sb * gwb[0];
+    const V cy = sa * gwa[1] + sb * gwb[1];
+    const V cz = sa * gwa[2] + sb * gwb[2];
     // v_rel = (v_a - v_b) - (sa w_a + sb w_b) x n
-    const V vx = ld(in[VX]) - (cy * nz - cz * ny);
-    const V vy = ld(in[VY]) - (cz * nx - cx * nz);
-    const V vz = ld(in[VZ]) - (cx * ny - cy * nx);
+    const V vx = gv[0] - (cy * nz - cz * ny);
+    const V vy = gv[1] - (cz * nx - cx * nz);
+    const V vz = gv[2] - (cx * ny - cy * nx);
     // Eq. (5)
     const V vn = (vx * nx + vy * ny) + vz * nz;
-    const V fn = LaneIsa::max(ld(in[KN]) * delta - ld(in[ETAN]) * vn, zero);
+    const V fn = LaneIsa::max(kn * delta - etan * vn, zero);
     const V tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
-    const V fmax = ld(in[MU]) * fn;
+    const V fmax = mu * fn;
     // Eq. (8): rotate delta_t from n_prev onto n (rotate_between), new contacts from n.
-    const M fresh = LaneIsa::ne(ld(in[FRESH]), zero);
-    const V px = sel(fresh, nx, ld(in[PX])), py = sel(fresh, ny, ld(in[PY])),
-            pz = sel(fresh, nz, ld(in[PZ]));
-    const V hx = sel(fresh, zero, ld(in[HX])), hy = sel(fresh, zero, ld(in[HY])),
-            hz = sel(fresh, zero, ld(in[HZ]));
+    const M fresh = LaneIsa::ne(gv[3], zero);
+    const V px = sel(fresh, nx, gh0[3]), py = sel(fresh, ny, gh1[2]), pz = sel(fresh, nz, gh1[3]);
+    const V hx = sel(fresh, zero, gh0[0]), hy = sel(fresh, zero, gh0[1]),
+            hz = sel(fresh, zero, gh0[2]);
     const V kx = py * nz - pz * ny, ky = pz * nx - px * nz, kz = px * ny - py * nx;
     const V c = (px * nx + py * ny) + pz * nz;
     const V kdv = (kx * hx + ky * hy) + kz * hz;
@@ -188,7 +262,6 @@ struct SphereLanes {
     ddy = (ddy - dn * ny) + ty * vdt;
     ddz = (ddz - dn * nz) + tz * vdt;
     // Eq. (6)-(8): spring-dashpot, Coulomb-saturated along u_t,cumul.
-    const V kt = ld(in[KT]), etat = ld(in[ETAT]);
     const V mkt = zero - kt;
     V ftx = mkt * ddx - etat * tx, fty = mkt * ddy - etat * ty, ftz = mkt * ddz - etat * tz;
     const V ft2 = (ftx * ftx + fty * fty) + ftz * ftz;
@@ -210,20 +283,21 @@ struct SphereLanes {
     const V fx = fn * nx + ftx, fy = fn * ny + fty, fz = fn * nz + ftz;
     const V gx = ny * fz - nz * fy, gy = nz * fx - nx * fz, gz = nx * fy - ny * fx;
 
-    alignas(64) double o[13][L];
-    LaneIsa::st(o[0], ddx); LaneIsa::st(o[1], ddy); LaneIsa::st(o[2], ddz);
-    LaneIsa::st(o[3], nx); LaneIsa::st(o[4], ny); LaneIsa::st(o[5], nz);
-    LaneIsa::st(o[6], fx); LaneIsa::st(o[7], fy); LaneIsa::st(o[8], fz);
-    LaneIsa::st(o[9], gx); LaneIsa::st(o[10], gy); LaneIsa::st(o[11], gz);
-    LaneIsa::st(o[12], hd);
+    // Back to rows: the history row (delta_t, n_prev) as two overlapping 4-double
+    // stores (ddz and nx written twice, the same values), the output row (f, n x f,
+    // delta/2) likewise.
+    __m256d ha[L], hb[L], oa[L], ob[L];
+    lanes_to_rows(ddx, ddy, ddz, nx, ha);
+    lanes_to_rows(ddz, nx, ny, nz, hb);
+    lanes_to_rows(fx, fy, fz, gx, oa);
+    lanes_to_rows(gx, gy, gz, hd, ob);
     for (int j = 0; j < used; ++j) {
-      TangentialHistory& h = hist[row[j]];
-      h.delta_t = Vec3(o[0][j], o[1][j], o[2][j]);
-      h.n_prev = Vec3(o[3][j], o[4][j], o[5][j]);
-      SphereOutput& so = out[row[j]];
-      so.f = Vec3(o[6][j], o[7][j], o[8][j]);
-      so.nxf = Vec3(o[9][j], o[10][j], o[11][j]);
-      so.half_delta = o[12][j];
+      double* h = hist[row[j]].delta_t.data();
+      _mm256_storeu_pd(h, ha[j]);
+      _mm256_storeu_pd(h + 2, hb[j]);
+      double* o = out[row[j]].f.data();
+      _mm256_storeu_pd(o, oa[j]);
+      _mm256_storeu_pd(o + 3, ob[j]);
     }
   }
 };
@@ -286,7 +360,7 @@ void System::sphere_forces(bool kick) {
           const std::uint32_t a = pc.a, b = pc.b;
           double ra, rb;
           if constexpr (Uniform) {
-            ra = rb = q.in[SphereLanes::RA][0];
+            ra = rb = q.uni[0];
           } else {
             ra = rad[a];
             rb = rad[b];
@@ -307,17 +381,18 @@ void System::sphere_forces(bool kick) {
           }
           const std::size_t ci = Uniform ? 0 : static_cast<std::size_t>(type[a]) * nt + type[b];
           q.template load<Uniform>(cnt, static_cast<std::uint32_t>(k), d, dist2, ra, rb,
-                                   v[a] - v[b], w[a], w[b], hist[k], active[k] != 0, pp[ci]);
+                                   v[a].data(), v[b].data(), w[a].data(), w[b].data(), hist[k],
+                                   active[k] != 0, pp[ci]);
           active[k] = 1;
           ++cnt;
           if (cnt == L) {
-            q.eval(dt, hist, cs.sphere_out.data(), L);
+            q.template eval<Uniform>(dt, hist, cs.sphere_out.data(), L);
             cnt = 0;
           }
         }
         if (cnt > 0) {
           for (int j = cnt; j < L; ++j) q.copy_lane(j, 0);
-          q.eval(dt, hist, cs.sphere_out.data(), cnt);
+          q.template eval<Uniform>(dt, hist, cs.sphere_out.data(), cnt);
         }
       };
       if (nt == 1)
