@@ -19,21 +19,27 @@ using test::StateById;
 using test::by_id;
 using test::bit_differences;
 
-// A packing of 5000 spheres falling from its lattice into contact (15 ms).
-const System& settling_start() {
-  static System sys = [] {
-    System s;
-    PackingSpec p;
-    p.count = 5000;
-    p.radius = 1e-3;
-    p.aspect = 1.0;
-    build_sphere_packing(s, p, false);
+// A packing of 5000 spheres falling from its lattice into contact (15 ms). With
+// rolling friction the rows are the full layout; without it the lean one, whose force
+// loop is a separate, vectorised path (solver/sphere_forces.cpp: lanes, rows
+// partitioned by touching, padded incidence lists).
+System falling_spheres(bool rolling) {
+  System s;
+  PackingSpec p;
+  p.count = 5000;
+  p.radius = 1e-3;
+  p.aspect = 1.0;
+  build_sphere_packing(s, p, false);
+  if (rolling) {
     s.particle_particle.mu_r = 0.1;  // exercise the rolling terms too
     s.particle_wall.mu_r = 0.1;
-    s.prepare();
-    for (int k = 0; k < 7000; ++k) s.step();  // contacts with history exist from here on
-    return s;
-  }();
+  }
+  s.prepare();
+  for (int k = 0; k < 7000; ++k) s.step();  // contacts with history exist from here on
+  return s;
+}
+const System& settling_start() {
+  static System sys = falling_spheres(true);
   return sys;
 }
 
@@ -78,6 +84,26 @@ TEST(Determinism, SameBitsForAnyStorageOrder) {
   const StateById a = run_steps(start, 2, 500);
   const StateById b = run_steps(shuffled, 2, 500);
   EXPECT_EQ(bit_differences(a, b), 0u);
+}
+
+TEST(Determinism, LeanSpheresSameBitsForThreadsAndStorageOrder) {
+  const System start = falling_spheres(false);
+  ASSERT_TRUE(start.contacts.lean());
+  ASSERT_GT(start.diagnostics().contacts, 1000u) << "the packing should be in contact already";
+  const std::uint64_t rebuilds = start.rebuild_count;
+  System one_sys = start;
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  for (int k = 0; k < 2000; ++k) one_sys.step();
+  omp_set_num_threads(saved);
+  // Contacts open and close and the lists are rebuilt while the packing settles: the
+  // zero rows, the partition of the rows and the padding all take part.
+  EXPECT_GT(one_sys.rebuild_count, rebuilds);
+  const StateById one = by_id(one_sys);
+  const StateById two = run_steps(start, 2, 2000);
+  EXPECT_EQ(bit_differences(one, two), 0u);
+  EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
+  EXPECT_EQ(bit_differences(run_steps(start, 2, 500), run_steps(shuffled_copy(start, 4), 1, 500)), 0u);
 }
 
 // 200 crosses (Table I) thrown at 0.3 m/s into each other in a 6 x 6 cm column: the
