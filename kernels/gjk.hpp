@@ -76,6 +76,12 @@ struct GjkResult {
   GjkSimplex simplex;           // final simplex, for warm-starting the next query
 };
 
+// The index of the largest |x_i| (the first of equals); also the patch code's.
+inline int largest_abs(const Vec3& x) {
+  const Vec3 a = x.cwiseAbs();
+  return a.x() >= a.y() ? (a.x() >= a.z() ? 0 : 2) : (a.y() >= a.z() ? 1 : 2);
+}
+
 namespace gjk_detail {
 
 // A simplex vertex: the CSO point y = a - (R b + t) in A's frame, with a (A local),
@@ -120,11 +126,6 @@ inline void set_vertex(const Simplex& s, int i, Closest& c) {
 }
 
 inline bool same_sign(double a, double b) { return (a > 0.0 && b > 0.0) || (a < 0.0 && b < 0.0); }
-
-inline int largest_abs(const Vec3& x) {
-  const Vec3 a = x.cwiseAbs();
-  return a.x() >= a.y() ? (a.x() >= a.z() ? 0 : 2) : (a.y() >= a.z() ? 1 : 2);
-}
 
 // Keeps in c the closer of c and a candidate solution e.
 inline void keep_closer(Closest& c, double& best, const Closest& e) {

@@ -120,10 +120,7 @@ inline double polygon_area(const Poly& q) {
   return 0.5 * std::abs(a);
 }
 
-inline int largest_abs(const Vec3& x) {
-  const Vec3 a = x.cwiseAbs();
-  return a.x() >= a.y() ? (a.x() >= a.z() ? 0 : 2) : (a.y() >= a.z() ? 1 : 2);
-}
+using tangle::largest_abs;
 
 }  // namespace patch_detail
 
