@@ -270,12 +270,16 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
     std::vector<IndexPair>().swap(*owned);
     candidates = {};
   }
-  auto add_candidate = [&](const IndexPair& cp) {
+  // The rows of one candidate appended to (rows, groups): its piece pairs that pass the
+  // cull, as one group (none if every piece pair is culled). Reads only. Not inlined:
+  // inlined into both loops below, a rebuild of 3000 falling crosses took 30 % longer.
+  auto add_candidate = [&](const IndexPair& cp, std::vector<PairContact>& rows,
+                           std::vector<std::uint32_t>& groups) __attribute__((noinline)) {
     std::uint32_t a = cp.first, b = cp.second;
     if (s.id[a] > s.id[b]) std::swap(a, b);
     const ParticleType& ta = types[s.type[a]];
     const ParticleType& tb = types[s.type[b]];
-    group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
+    groups.push_back(static_cast<std::uint32_t>(rows.size()));
     for (std::uint16_t pa = 0; pa < ta.pieces.size(); ++pa)
       for (std::uint16_t pb = 0; pb < tb.pieces.size(); ++pb) {
         // Piece-level cull: pieces farther apart than their reach plus the skin
@@ -296,18 +300,52 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
             if (box_sat(qa.half_extents, xa, qb.half_extents, xb, skin).separated) continue;
           }
         }
-        pairs.push_back({a, b, pa, pb});
+        rows.push_back({a, b, pa, pb});
       }
-    if (group_start.back() == pairs.size()) group_start.pop_back();
+    if (groups.back() == rows.size()) groups.pop_back();
+  };
+  // A block of candidates: with several threads each culls a contiguous share into its
+  // own rows, appended in share order, so the rows are those of the serial loop for any
+  // thread count (the cull, two boxes' separating-axis test per piece pair, was the
+  // serial bulk of a cross rebuild: 15 % of a step of 3000 falling crosses in perf).
+  std::vector<std::vector<PairContact>> local_rows;
+  std::vector<std::vector<std::uint32_t>> local_groups;
+  auto add_block = [&](std::span<const IndexPair> block) {
+    const int nt = block.size() >= 1024 ? omp_get_max_threads() : 1;
+    if (nt == 1) {
+      for (const IndexPair& cp : block) add_candidate(cp, pairs, group_start);
+      return;
+    }
+    local_rows.resize(static_cast<std::size_t>(nt));
+    local_groups.resize(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt)
+    {
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
+      std::vector<PairContact>& rows = local_rows[t];
+      std::vector<std::uint32_t>& groups = local_groups[t];
+      rows.clear();
+      groups.clear();
+      const std::size_t lo = block.size() * t / nth, hi = block.size() * (t + 1) / nth;
+      for (std::size_t c = lo; c < hi; ++c) add_candidate(block[c], rows, groups);
+    }
+    for (std::size_t t = 0; t < local_rows.size(); ++t) {
+      const std::uint32_t base = static_cast<std::uint32_t>(pairs.size());
+      for (const std::uint32_t g : local_groups[t]) group_start.push_back(base + g);
+      pairs.insert(pairs.end(), local_rows[t].begin(), local_rows[t].end());
+      local_rows[t].clear();
+      local_groups[t].clear();
+    }
   };
   if (!lean) {
     if (source) {
       std::vector<IndexPair> block;
-      while ((*source)(block))
-        for (const IndexPair& cp : block) add_candidate(cp);
+      while ((*source)(block)) add_block(block);
     } else {
-      for (const IndexPair& cp : candidates) add_candidate(cp);
+      add_block(candidates);
     }
+    decltype(local_rows)().swap(local_rows);
+    decltype(local_groups)().swap(local_groups);
     group_start.push_back(static_cast<std::uint32_t>(pairs.size()));
     // Grown by doubling: the unused tail was never written (not resident), but it is
     // address space a later rebuild would keep; give it back.
