@@ -90,51 +90,50 @@ struct LaneIsa {  // four lanes of an AVX2 register
 // row j at r + j stride (32-byte aligned) and gives f[c][j] = row j's element c;
 // lanes_to_rows is the inverse, one 4-double row per lane. Only moves: no rounding.
 #if defined(__AVX512F__) && !defined(TANGLE_SPHERE_AVX2)
-inline void rows_to_lanes(const double* r, int stride, __m512d f[4]) {
-  auto pair = [&](int j) {  // rows j and j + 4 in one register
-    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(r + j * stride)),
-                              _mm256_load_pd(r + (j + 4) * stride), 1);
-  };
-  const __m512d z0 = pair(0), z1 = pair(1), z2 = pair(2), z3 = pair(3);
-  const __m512d t0 = _mm512_unpacklo_pd(z0, z1), t1 = _mm512_unpackhi_pd(z0, z1);
-  const __m512d t2 = _mm512_unpacklo_pd(z2, z3), t3 = _mm512_unpackhi_pd(z2, z3);
+// The shuffle both ways share: from z[j] = (row j | row j + 4) to the four lane vectors,
+// and from the four lane vectors to (row j | row j + 4).
+inline void transpose8x4(const __m512d z[4], __m512d out[4]) {
+  const __m512d t0 = _mm512_unpacklo_pd(z[0], z[1]), t1 = _mm512_unpackhi_pd(z[0], z[1]);
+  const __m512d t2 = _mm512_unpacklo_pd(z[2], z[3]), t3 = _mm512_unpackhi_pd(z[2], z[3]);
   const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  f[0] = _mm512_permutex2var_pd(t0, lo, t2);
-  f[1] = _mm512_permutex2var_pd(t1, lo, t3);
-  f[2] = _mm512_permutex2var_pd(t0, hi, t2);
-  f[3] = _mm512_permutex2var_pd(t1, hi, t3);
+  out[0] = _mm512_permutex2var_pd(t0, lo, t2);
+  out[1] = _mm512_permutex2var_pd(t1, lo, t3);
+  out[2] = _mm512_permutex2var_pd(t0, hi, t2);
+  out[3] = _mm512_permutex2var_pd(t1, hi, t3);
+}
+inline void rows_to_lanes(const double* r, int stride, __m512d f[4]) {
+  __m512d z[4];
+  for (int j = 0; j < 4; ++j)  // rows j and j + 4 in one register
+    z[j] = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(r + j * stride)),
+                              _mm256_load_pd(r + (j + 4) * stride), 1);
+  transpose8x4(z, f);
 }
 inline void lanes_to_rows(__m512d f0, __m512d f1, __m512d f2, __m512d f3, __m256d out[8]) {
-  const __m512d t0 = _mm512_unpacklo_pd(f0, f1), t1 = _mm512_unpackhi_pd(f0, f1);
-  const __m512d t2 = _mm512_unpacklo_pd(f2, f3), t3 = _mm512_unpackhi_pd(f2, f3);
-  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
-  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  const __m512d z[4] = {_mm512_permutex2var_pd(t0, lo, t2), _mm512_permutex2var_pd(t1, lo, t3),
-                        _mm512_permutex2var_pd(t0, hi, t2), _mm512_permutex2var_pd(t1, hi, t3)};
+  const __m512d f[4] = {f0, f1, f2, f3};
+  __m512d z[4];
+  transpose8x4(f, z);
   for (int j = 0; j < 4; ++j) {
     out[j] = _mm512_castpd512_pd256(z[j]);
     out[j + 4] = _mm512_extractf64x4_pd(z[j], 1);
   }
 }
 #else
-inline void rows_to_lanes(const double* r, int stride, __m256d f[4]) {
-  const __m256d r0 = _mm256_load_pd(r), r1 = _mm256_load_pd(r + stride);
-  const __m256d r2 = _mm256_load_pd(r + 2 * stride), r3 = _mm256_load_pd(r + 3 * stride);
+// The 4 x 4 transpose, its own inverse.
+inline void transpose4x4(__m256d r0, __m256d r1, __m256d r2, __m256d r3, __m256d out[4]) {
   const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
   const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
-  f[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
-  f[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
-  f[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
-  f[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
-}
-inline void lanes_to_rows(__m256d f0, __m256d f1, __m256d f2, __m256d f3, __m256d out[4]) {
-  const __m256d t0 = _mm256_unpacklo_pd(f0, f1), t1 = _mm256_unpackhi_pd(f0, f1);
-  const __m256d t2 = _mm256_unpacklo_pd(f2, f3), t3 = _mm256_unpackhi_pd(f2, f3);
   out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
   out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
   out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
   out[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+inline void rows_to_lanes(const double* r, int stride, __m256d f[4]) {
+  transpose4x4(_mm256_load_pd(r), _mm256_load_pd(r + stride), _mm256_load_pd(r + 2 * stride),
+               _mm256_load_pd(r + 3 * stride), f);
+}
+inline void lanes_to_rows(__m256d f0, __m256d f1, __m256d f2, __m256d f3, __m256d out[4]) {
+  transpose4x4(f0, f1, f2, f3, out);
 }
 #endif
 
