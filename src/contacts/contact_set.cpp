@@ -311,6 +311,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   std::vector<std::vector<PairContact>> local_rows;
   std::vector<std::vector<std::uint32_t>> local_groups;
   auto add_block = [&](std::span<const IndexPair> block) {
+    // (A small block alone: a parallel region costs a few microseconds.)
     const int nt = block.size() >= 1024 ? omp_get_max_threads() : 1;
     if (nt == 1) {
       for (const IndexPair& cp : block) add_candidate(cp, pairs, group_start);

@@ -51,8 +51,6 @@ struct LaneIsa {  // eight lanes of an AVX-512 register
   using V = __m512d;
   using M = __mmask8;
   static constexpr int L = 8;
-  static V ld(const double* p) { return _mm512_load_pd(p); }
-  static void st(double* p, V a) { _mm512_store_pd(p, a); }
   static V bc(double s) { return _mm512_set1_pd(s); }
   static V zero() { return _mm512_setzero_pd(); }
   static V sqrt(V a) { return _mm512_sqrt_pd(a); }
@@ -69,8 +67,6 @@ struct LaneIsa {  // four lanes of an AVX2 register
   using V = __m256d;
   using M = __m256d;
   static constexpr int L = 4;
-  static V ld(const double* p) { return _mm256_load_pd(p); }
-  static void st(double* p, V a) { _mm256_store_pd(p, a); }
   static V bc(double s) { return _mm256_set1_pd(s); }
   static V zero() { return _mm256_setzero_pd(); }
   static V sqrt(V a) { return _mm256_sqrt_pd(a); }
@@ -339,15 +335,15 @@ void System::sphere_forces(bool kick) {
 #if TANGLE_SPHERE_LANES
     if constexpr (Memory && !Rolling) {
       constexpr int L = SphereLanes::L;
-      // The law on L touching rows at once (SphereLanes above): the distance test
-      // and the loads are scalar, per row; the rows that touch are queued, and each
+      // The law on L touching rows at once (SphereLanes above): the distance test is
+      // scalar, per row; the rows that touch are staged in a queue, and each
       // full queue of L is evaluated lane-wise (8 lanes of AVX-512 measured faster than
       // 4 of AVX2 on the EPYC: the law is a long chain of sqrt and divisions). Every
       // lane runs the same instructions (a partial queue is padded with copies of its
       // first row), so a row's bits do not depend on its lane, its queue or the thread
       // count.
       // One type (the usual case): the radius and the coefficients are the same for
-      // every row, written into the lanes once (7 of the 27 per-row stores fewer).
+      // every row, broadcast into the lanes (2 of the 8 per-row group stores fewer).
       auto rows = [&](auto uniform) {
         constexpr bool Uniform = decltype(uniform)::value;
         SphereLanes q;
