@@ -719,9 +719,32 @@ void System::generic_contacts(NarrowStats& st) {
                                                    poses[piece_offset_[b] + pc.pb],
                                                    cs.pair_axis[k], cs.pair_simplex[k], st));
     }
+    // Most particle pairs of a packing touch with one piece pair or none: the bed of a
+    // plane and the merge below act between two contacts, so they are skipped for fewer
+    // (the same bits: with one contact they change nothing).
+    std::uint32_t touching = 0;
+    for (std::uint32_t k = k0; k < k1; ++k) touching += cc[k - k0].status == ContactStatus::Contact;
+    const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
+    // The law on row k with its share of a merged contact (1 / its copies).
+    auto emit = [&](std::uint32_t k, double share) {
+      const CrustContact& c = cc[k - k0];
+      if (c.status != ContactStatus::Contact) {
+        cs.pair_active[k] = 0;
+        cs.pair_slot[k] = ContactSet::kZeroSlot;
+        return;
+      }
+      const std::uint32_t slot = cs.next_output_slot(slot_next, slot_end);
+      cs.pair_slot[k] = slot;
+      apply(hist[k], cs.pair_active[k], cs.pair_out[slot], c, pp_coeffs_[ci], pp_reff_[ci], a,
+            v[b], w[b], x[b], false, share);
+    };
+    if (touching < 2) {
+      for (std::uint32_t k = k0; k < k1; ++k) emit(k, 1.0);
+      continue;
+    }
     double copies[kMaxPieces * kMaxPieces], held[kMaxPieces * kMaxPieces];
     for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = held[k - k0] = 1.0;
-    if (k1 - k0 > 1) one_bed_per_plane(cc, k0, k1, ta, tb, held);
+    one_bed_per_plane(cc, k0, k1, ta, tb, held);
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
       const CrustContact& c2 = cc[k2 - k0];
       if (c2.status != ContactStatus::Contact) continue;
@@ -748,19 +771,7 @@ void System::generic_contacts(NarrowStats& st) {
         copies[k2 - k0] += phi;
       }
     }
-    const std::size_t ci = static_cast<std::size_t>(type[a]) * nt + type[b];
-    for (std::uint32_t k = k0; k < k1; ++k) {
-      const CrustContact& c = cc[k - k0];
-      if (c.status != ContactStatus::Contact) {
-        cs.pair_active[k] = 0;
-        cs.pair_slot[k] = ContactSet::kZeroSlot;
-        continue;
-      }
-      const std::uint32_t slot = cs.next_output_slot(slot_next, slot_end);
-      cs.pair_slot[k] = slot;
-      apply(hist[k], cs.pair_active[k], cs.pair_out[slot], c, pp_coeffs_[ci], pp_reff_[ci], a,
-            v[b], w[b], x[b], false, 1.0 / copies[k - k0]);
-    }
+    for (std::uint32_t k = k0; k < k1; ++k) emit(k, 1.0 / copies[k - k0]);
   }
 
   const std::size_t n = store.size();
