@@ -7,6 +7,8 @@ namespace tangle {
 
 CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
                                 std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
+  // One named result on every path, so that it is built in the caller's slot.
+  CrustContact c;
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
     // A pair GJK resolved last step (it holds a simplex) is touching or nearly so: the
     // 15-axis test would not reject it, so go straight to the warm GJK (the decision
@@ -16,7 +18,7 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
       if (s.separated) {
         axis = static_cast<std::int8_t>(s.axis);
         ++st.sat_full;
-        return CrustContact{};
+        return c;
       }
     }
     axis = -1;
@@ -44,7 +46,7 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
       ++st.gjk_cold;
     }
   }
-  CrustContact c = crust_contact(g, pa.shape.crust, pb.shape.crust);
+  crust_contact(g, pa.shape.crust, pb.shape.crust, c);
   if (c.status == ContactStatus::CoresIntersect) {
     ++st.fallback;
     c = ccd_crust_contact(pa.shape, xa, pb.shape, xb);

@@ -221,7 +221,7 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     ++st.gjk;
     g = gjk_distance(p.shape, x, plate, plate_pose);
   }
-  c = crust_contact(g, p.shape.crust, 0.0);
+  crust_contact(g, p.shape.crust, 0.0, c);
   if (c.status == ContactStatus::CoresIntersect) {
     ++st.fallback;
     c = ccd_crust_contact(p.shape, x, plate, plate_pose);
