@@ -549,14 +549,23 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
 }
 
 // Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
-// overlap: the bed's mean with the weight wd = w_face bed_weight(s_faces), the line
+// overlap: the bed's mean with the weight wd (the caller's w_face bed_weight(s_faces)), the line
 // bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point: the
 // line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
 // from corner to corner carries the tangential spring's force with it and pumps
 // energy, measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
 inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
-                        double w_face, double s_faces, CrustContact& c) {
-  const double wd = w_face * bed_weight(s_faces);
+                        double w_face, double wd, CrustContact& c) {
+  c.patch = true;
+  c.w_bed = wd;
+  if (wd == 1.0 && w_point == 1.0) {
+    // The bed takes all (a face lying flat on a face: nearly every patch of a settled
+    // packing): the weights below are exactly 1 and 0.
+    c.point = g.point;
+    c.delta = g.mean_p;
+    c.moments = g.moments;
+    return;
+  }
   const double wl = (w_point - wd) * line.w;
   c.point = (w_point - wl) * g.point + wl * line.point + (1.0 - w_point) * c.point;
   c.delta = wd * g.mean_p + wl * line.delta + (1.0 - wd - wl) * c.delta;
@@ -567,8 +576,6 @@ inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_p
   mp.scale(w_face - wd);
   c.moments = PatchMoments{m.xx + mp.xx, m.xy + mp.xy, m.xz + mp.xz,
                            m.yy + mp.yy, m.yz + mp.yz, m.zz + mp.zz};
-  c.patch = true;
-  c.w_bed = wd;
 }
 
 // A split face whose strips hold no patch while the whole face would: the contact is
@@ -741,7 +748,7 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     line = incident_line_bed(o, eu, ev, e, inc.piece, inc.count, rlo, rup, n_ref, true,
                              inc.whole, wlo, wup, split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
-  apply_patch(g, line, w_face, w_face, s_faces, c);
+  apply_patch(g, line, w_face, w_face, wd, c);
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
@@ -802,7 +809,7 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
                              to_reference(o, eu, ev, nrm, whole), none[0], none[0], inc_split,
                              r, 0.0, r);
   }
-  apply_patch(g, line, 1.0, w_face, s_faces, c);
+  apply_patch(g, line, 1.0, w_face, wd, c);
 }
 
 }  // namespace tangle
