@@ -549,11 +549,11 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
 }
 
 // Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
-// overlap: the bed's mean with the weight wd (the caller's w_face bed_weight(s_faces)), the line
-// bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point: the
-// line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
-// from corner to corner carries the tangential spring's force with it and pumps
-// energy, measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
+// overlap: the bed's mean with the weight wd (the caller's w_face bed_weight(s_faces)),
+// the line bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point:
+// the line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
+// from corner to corner carries the tangential spring's force with it and pumps energy,
+// measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
 inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
                         double w_face, double wd, CrustContact& c) {
   c.patch = true;
