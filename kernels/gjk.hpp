@@ -488,6 +488,10 @@ struct CrustContact {
   // patch is empty), and its part of `moments` (weighted by w_bed).
   double bed_ip = 0.0, bed_area = 0.0;
   PatchMoments bed_moments;
+  // The torque on the incident core of an edge whose line bed blends into the point
+  // rule against a plane, per unit k_n [m^2] (contact_patch.hpp, apply_patch): the
+  // gradient of the blend's weight times the two energies' difference; 0 elsewhere.
+  Vec3 blend_torque = Vec3::Zero();
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap

@@ -413,6 +413,9 @@ struct LinePart {
   double w = 0.0;
   double delta = 0.0;
   Vec3 point = Vec3::Zero();
+  double energy = 0.0;         // per unit k_n: int p+^2 ds / (2 l) [m^2]
+  double dw = 0.0;             // d w / d slope
+  Vec3 grad = Vec3::Zero();    // d slope / d (rotation of the incident core), world [1/rad]
 };
 
 inline LinePart line_part(const LineSums& s, double len_norm, double slope, const Vec3& o,
@@ -511,16 +514,36 @@ inline double bed_weight(double s_faces) {
   return smoothstep01((kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull));
 }
 
-inline LinePart line_part(const LineSums& s, double len_norm, double slope, const Vec3& o,
-                          const Vec3& eu, const Vec3& ev, const Vec3& e, double reach,
-                          double crust_ref, double crust_inc) {
+// `ea`, `eb`: the edge whose slope the weight takes (the whole face's deepest edge),
+// reference coordinates.
+inline LinePart line_part(const LineSums& s, double len_norm, double slope,
+                          const patch_detail::PVert& ea, const patch_detail::PVert& eb,
+                          const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
+                          double reach, double crust_ref, double crust_inc) {
   LinePart l;
   const double w = bed_weight(slope);
   if (!(w > 0.0) || !(s.ip > 0.0) || !(len_norm > 0.0)) return l;
   const double cu = s.ipu / s.ip, cv = s.ipv / s.ip, gc = reach - s.ipp / s.ip;
   l.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
   l.delta = s.ip / len_norm;
-  if (std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) l.w = w;
+  if (!std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) return l;
+  l.w = w;
+  l.energy = 0.5 * s.ipp / len_norm;
+  // The weight's slope derivative (smoothstep: 6 x (1 - x) dx/ds inside the band), and
+  // the slope's rotation gradient: the edge E = b - a turns by phi x E, so its rise
+  // E . e by phi . (E x e) and its run L by phi . (E x E_in) / L; slope = |rise| / L.
+  const double x = (kBedSinNone - slope) / (kBedSinNone - kBedSinFull);
+  if (x > 0.0 && x < 1.0) {
+    const Vec3 edge = (eb.u - ea.u) * eu + (eb.v - ea.v) * ev + (eb.g - ea.g) * e;
+    const double rise = edge.dot(e);
+    const Vec3 run = edge - rise * e;
+    const double len = run.norm();
+    if (len > 0.0) {
+      l.dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
+      l.grad = ((rise >= 0.0 ? 1.0 : -1.0) / len) *
+               (edge.cross(e) - (rise / (len * len)) * edge.cross(run));
+    }
+  }
   return l;
 }
 
@@ -545,7 +568,7 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
   const double slope = deepest_edge(whole, ea, eb);
   if (split) line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw);
   else lw = ls;
-  return line_part(ls, lw.len, slope, o, eu, ev, e, reach, crust_ref, crust_inc);
+  return line_part(ls, lw.len, slope, ea, eb, o, eu, ev, e, reach, crust_ref, crust_inc);
 }
 
 // Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
@@ -554,8 +577,15 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
 // the line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
 // from corner to corner carries the tangential spring's force with it and pumps energy,
 // measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
+// A plane (`plane`, w_point = 1) blends conservatively where the line bed gives way to
+// the point rule (0 < wl < 1): the energy is k_n (wl U_line + (1 - wl) delta_c^2 / 2 +
+// the bed's), so each part pushes at its own point (the point is the force-weighted one)
+// and the weight's gradient adds the torque -(U_line - delta_c^2 / 2) grad wl
+// (c.blend_torque). Measured before (seed 3 of CrossSettling/PouredColumn after a change
+// of rounding): a cross on two corners, one an arm end's edge on the floor sweeping the
+// band's slopes, rocked at 1.3e-4 m/s with a steady amplitude for 5 s and more.
 inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
-                        double w_face, double wd, CrustContact& c) {
+                        double w_face, double wd, CrustContact& c, bool plane = false) {
   c.patch = true;
   c.w_bed = wd;
   if (wd == 1.0 && w_point == 1.0) {
@@ -567,8 +597,15 @@ inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_p
     return;
   }
   const double wl = (w_point - wd) * line.w;
-  c.point = (w_point - wl) * g.point + wl * line.point + (1.0 - w_point) * c.point;
-  c.delta = wd * g.mean_p + wl * line.delta + (1.0 - wd - wl) * c.delta;
+  const double delta = wd * g.mean_p + wl * line.delta + (1.0 - wd - wl) * c.delta;
+  if (plane && wl > 0.0 && wl < 1.0 && delta > 0.0) {
+    const double dc = c.delta;
+    c.blend_torque = -(line.energy - 0.5 * dc * dc) * (w_point - wd) * line.dw * line.grad;
+    c.point = ((delta - wl * line.delta) * g.point + wl * line.delta * line.point) / delta;
+  } else {
+    c.point = (w_point - wl) * g.point + wl * line.point + (1.0 - w_point) * c.point;
+  }
+  c.delta = delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
   // weights only (area moments there would damp a bar falling over about its edge).
   PatchMoments m = g.moments, mp = g.moments_p;
@@ -809,7 +846,7 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
                              to_reference(o, eu, ev, nrm, whole), none[0], none[0], inc_split,
                              r, 0.0, r);
   }
-  apply_patch(g, line, 1.0, w_face, wd, c);
+  apply_patch(g, line, 1.0, w_face, wd, c, true);
 }
 
 }  // namespace tangle

@@ -667,6 +667,9 @@ void System::generic_contacts(NarrowStats& st) {
       torque += tw.torque * n;
       h.rho2 = tw.rho2 > 0.0 ? tw.rho2 : 0.0;
     }
+    // A wall's line bed blending into the point rule: the torque of its weight's
+    // gradient (contact_patch.hpp, apply_patch), on the particle.
+    if (wall) torque += coef.kn * c.blend_torque;
     // A duplicate's share (merge weights above): the history evolves unscaled, the
     // outputs carry the share.
     const Vec3 f = share * fo.force;

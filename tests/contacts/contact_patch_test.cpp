@@ -2,6 +2,7 @@
 // that the point and the overlap move continuously through flat, that a tilted corner
 // keeps the paper's point contact, and that the elastic part conserves energy.
 #include <gtest/gtest.h>
+#include <cstdio>
 #include <omp.h>
 
 #include "contacts/narrow_phase.hpp"
@@ -181,6 +182,45 @@ TEST(ContactPatch, LineBedForceDerivesFromItsEnergy) {
     const double du = (line_energy(arm_on_edge(p, slope, h)) - line_energy(arm_on_edge(p, slope, -h))) / (2.0 * h);
     const double work = -e.c.delta * ((e.c.point - e.x.position).cross(e.c.normal)).dot(a);
     EXPECT_NEAR(du, work, 1e-6 * std::abs(work) + 1e-18) << "slope " << slope;
+  }
+}
+
+// The overlap of the lowest core edge's deepest end (the point rule's delta).
+double deepest_overlap(const EdgeOnFloor& e) {
+  const Vec3 h = kArm.shape.core_half_extents;
+  const double p0 = kArm.shape.crust - (e.x.position + e.x.rotation * Vec3(-h.x(), -h.y(), -h.z())).z();
+  const double p1 = kArm.shape.crust - (e.x.position + e.x.rotation * Vec3(h.x(), -h.y(), -h.z())).z();
+  return std::max(p0, p1);
+}
+
+TEST(ContactPatch, LineBedBlendIntoThePointRuleDerivesFromItsEnergy) {
+  // Between slopes of 1e-3 and 2e-3 rad an edge's line bed gives way to the point rule
+  // by a weight w of the slope. The energy is then k_n (w U + (1 - w) delta_c^2 / 2),
+  // delta_c the deepest end's overlap: each part pushes at its own point, and w's
+  // gradient adds a torque (CrustContact::blend_torque). Measured without them: a cross
+  // on two corners, an arm end's edge on the floor sweeping these slopes, rocked at
+  // 1.3e-4 m/s with a steady amplitude. Here dE / d theta against the contact's torque
+  // about the axis across the edge (as LineBedForceDerivesFromItsEnergy below the band),
+  // the deepest end 1 um in. Tolerance 2 % (relative): the point rule pushes at the
+  // centroid of p+, about 0.1 mm from the corner at these slopes, not at the corner
+  // (measured 0.7-1.1 %, also at 2.5e-3 rad, past the band); the blend's torque is 4-31 %
+  // of the total, so without it this fails.
+  const Vec3 a = Vec3::UnitY();
+  const double p_end = 1e-6, h = 1e-8, hx = kArm.shape.core_half_extents.x();
+  for (double slope : {1.1e-3, 1.5e-3, -1.8e-3, 2.5e-3}) {
+    const double p = p_end - hx * std::abs(std::sin(slope));
+    auto blended_energy = [&](double extra) {
+      const EdgeOnFloor e = arm_on_edge(p, slope, extra);
+      const double w = bed_weight(std::abs(std::tan(slope + extra)));
+      const double dc = deepest_overlap(e);
+      return w * line_energy(e) + (1.0 - w) * 0.5 * dc * dc;
+    };
+    const EdgeOnFloor e = arm_on_edge(p, slope);
+    ASSERT_EQ(e.c.status, ContactStatus::Contact);
+    const double du = (blended_energy(h) - blended_energy(-h)) / (2.0 * h);
+    const double work = -(e.c.delta * ((e.c.point - e.x.position).cross(e.c.normal)) + e.c.blend_torque).dot(a);
+    EXPECT_NEAR(du, work, 2e-2 * std::abs(du)) << "slope " << slope;
+    std::printf("slope %g: dE/dtheta %.6e, -torque %.6e (of it the blend %.6e), relative %.2e\n", slope, du, work, -e.c.blend_torque.dot(a), (work - du) / du);
   }
 }
 
