@@ -63,7 +63,7 @@ set_tests_properties(app.run_tiny_dambreak PROPERTIES PASS_REGULAR_EXPRESSION "r
 set(tiny ${CMAKE_CURRENT_BINARY_DIR}/runs/tiny)
 add_test(NAME app.info_checkpoint COMMAND tangle info ${tiny}/checkpoints/ckpt_000001.h5)
 set_tests_properties(app.info_checkpoint PROPERTIES FIXTURES_REQUIRED tiny_run
-  PASS_REGULAR_EXPRESSION "tangle-checkpoint version 3.*phase +done")
+  PASS_REGULAR_EXPRESSION "tangle-checkpoint version 4.*phase +done")
 add_test(NAME app.info_not_hdf5 COMMAND tangle info ${PROJECT_SOURCE_DIR}/README.md)
 set_tests_properties(app.info_not_hdf5 PROPERTIES PASS_REGULAR_EXPRESSION "README.md: not an HDF5 file")
 add_test(NAME app.resume_finished COMMAND tangle resume ${tiny} --quiet)

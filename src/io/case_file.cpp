@@ -447,6 +447,7 @@ CaseConfig parse_case(toml::table& root, const std::string& path, const std::str
     Section s = top.sub(*t, "settle");
     c.settle_rest_speed = s.number("rest_speed", c.settle_rest_speed, 0.0);
     c.settle_t_max = s.positive("t_max", c.settle_t_max);
+    c.settle_rest_window = s.number("rest_window", c.settle_rest_window, 0.0);
     s.finish();
   }
   if (const toml::table* t = top.table("run", false)) {

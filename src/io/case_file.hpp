@@ -84,6 +84,7 @@ struct CaseConfig {
 
   double settle_rest_speed = 1e-3;  // [m/s]
   double settle_t_max = 2.0;        // [s]
+  double settle_rest_window = 0.05; // [s] the mean speed stays below rest_speed this long
   double run_rest_speed = 1e-3;     // [m/s]
   double run_t_min = 0.05;          // [s] the rest criterion is not checked before
   double run_t_max = 2.0;           // [s]

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <ctime>
 #include <regex>
+#include <string_view>
 #include <type_traits>
 
 #include "io/h5.hpp"
@@ -361,6 +362,9 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     const h5::Group r = f.group("run");
     L.run.visit([&](const char* name, auto& v) {
       using T = std::decay_t<decltype(v)>;
+      // Versions 1-3 have no quiet_since: -1, no quiet spell yet (the settle stage's
+      // rest window then starts at the next check).
+      if (L.info.version < 4 && std::string_view(name) == "quiet_since") return;
       if constexpr (std::is_same_v<T, double>) v = r.attr_double(name);
       else if constexpr (std::is_same_v<T, std::uint64_t>) v = r.attr_u64(name);
       else if constexpr (std::is_same_v<T, std::int64_t>) v = r.attr_i64(name);

@@ -307,7 +307,17 @@ class Runner {
         pour();
         break;
       case Phase::Settle:
-        if (tp > c_.run_t_min && d.mean_speed < c_.settle_rest_speed) open_gate("rest");
+        // At rest: the mean speed below rest_speed at every check over rest_window
+        // (measured: with the mean speed seen at one check, a 30-cross column "rested"
+        // at a turning point of one cross rocking on two corners, period 0.02 s, and
+        // moved on at 2.4e-7 m/s).
+        if (tp > c_.run_t_min && d.mean_speed < c_.settle_rest_speed) {
+          if (!(st_.quiet_since >= 0.0)) st_.quiet_since = sys_.time;
+        } else {
+          st_.quiet_since = -1.0;
+        }
+        if (st_.quiet_since >= 0.0 && sys_.time - st_.quiet_since >= c_.settle_rest_window)
+          open_gate("rest");
         else if (tp >= c_.settle_t_max) open_gate("t_max");
         break;
       case Phase::Run:

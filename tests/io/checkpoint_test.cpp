@@ -99,6 +99,7 @@ RunState sample_run_state(std::size_t n) {
   r.l0 = 0.04;
   r.w0 = 0.02;
   r.wall_seconds = 12.5;
+  r.quiet_since = 0.1 / 7.0;
   std::mt19937_64 g(42);
   g.discard(1000);
   std::ostringstream os;
@@ -320,6 +321,28 @@ fs::path cross_checkpoint_as_version(const char* dir_name, std::int64_t version)
   return p;
 }
 
+// Version 3 has no run/quiet_since (the settle stage's quiet spell): read as -1, none
+// (the rest window then starts at the next quiet check), everything else as written.
+TEST(Checkpoint, Version3IsRead) {
+  const System& src = cross_run();
+  const fs::path p = cross_checkpoint_as_version("version3", 3);
+  {
+    h5::File f = h5::File::open(p, true);
+    const h5::Group r = f.group("run");
+    ASSERT_TRUE(r.has_attr("quiet_since"));
+    ASSERT_GE(H5Adelete(r.id(), "quiet_since"), 0);
+    f.close();
+  }
+  System dst = cross_case();
+  RunState back;
+  const std::vector<KeyedHistory> carry = read_checkpoint(p, dst, back);
+  EXPECT_TRUE(same_store(src.store, dst.store));
+  EXPECT_TRUE(same_history(sorted(src.history()), sorted(carry)));
+  RunState expected = sample_run_state(src.store.size());
+  expected.quiet_since = -1.0;
+  EXPECT_TRUE(same_run_state(expected, back));
+}
+
 // Version 2 has no history/rho2 column: read as 0, "not known" (the first step of a
 // patch then does not scale its twisting spring), everything else as written.
 TEST(Checkpoint, Version2IsRead) {
@@ -433,7 +456,7 @@ TEST(Checkpoint, Describe) {
   const fs::path dir = temp_dir("describe");
   const fs::path p = good_checkpoint(dir, "ckpt_000007.h5");
   const std::string d = describe_h5(p);
-  EXPECT_NE(d.find("tangle-checkpoint version 3"), std::string::npos) << d;
+  EXPECT_NE(d.find("tangle-checkpoint version 4"), std::string::npos) << d;
   EXPECT_NE(d.find("N         12"), std::string::npos) << d;
   EXPECT_NE(d.find("phase     run"), std::string::npos) << d;
   EXPECT_NE(d.find("c.toml"), std::string::npos) << d;

@@ -207,6 +207,81 @@ TEST(DamBreak, RunEndsAtRestOnlyAfterTheGateClearedTheColumn) {
   EXPECT_DOUBLE_EQ(earliest_rest(c, 0.0492, 9.81), 1.0);
 }
 
+// One bead dropped into an empty box (no gate: a settling case), e_n = 0.85, bouncing
+// from about 1 cm for about half a second (t0 (1 + e) / (1 - e), t0 the first fall's
+// 0.05 s). At the top of every bounce its speed passes through zero.
+std::string bouncing_bead_case(double rest_window) {
+  std::ostringstream s;
+  s << R"([simulation]
+dt = 2.5e-6
+
+[[particles]]
+name = "bead"
+shape = "sphere"
+radius = 3e-3
+density = 2500.0
+)" << kMaterials << R"(
+[box]
+length = 0.05
+width = 0.05
+height = 0.1
+
+[fill]
+type = "bead"
+count = 1
+gap = 10.0
+
+[settle]
+rest_speed = 0.02
+rest_window = )" << rest_window << R"(
+t_max = 3.0
+)";
+  return s.str();
+}
+
+// The settle stage's rest holds over rest_window: a bead at the top of a bounce is not
+// at rest. With rest_window = 0 (the mean speed at one check) the stage ends at the
+// first bounce's top, 6 mm above the floor; with the default 0.05 s it ends with
+// the bead on the floor (bounces below 0.02 m/s rise 20 um at most). A run stopped
+// inside the quiet spell and resumed ends the stage at the same step (the spell's start
+// is in the checkpoint, RunState::quiet_since).
+TEST(DamBreak, SettleRestHoldsOverItsWindow) {
+  const fs::path d = scratch("rest_window");
+  omp_set_num_threads(1);
+  auto bead_height = [](const RunSummary& s) {
+    System sys;
+    RunState r;
+    load_checkpoint_system(s.checkpoint, sys, r);
+    return sys.store.x[0].z() - 3e-3;
+  };
+  const RunSummary once = run_to(write_case(d, bouncing_bead_case(0.0)), d / "once", 0, 1);
+  ASSERT_TRUE(once.reached_rest);
+  EXPECT_GT(bead_height(once), 3e-3) << "at the first bounce's top";
+
+  const CaseConfig c = write_case(d, bouncing_bead_case(0.05));
+  const RunSummary whole = run_to(c, d / "whole", 0, 1);
+  ASSERT_TRUE(whole.reached_rest);
+  EXPECT_GT(whole.settle_time, once.settle_time + 0.3) << "the bounces take about half a second";
+  EXPECT_LT(std::abs(bead_height(whole)), 2e-5);
+
+  // Stopped 0.02 s before the stage ends, inside its quiet spell, and resumed.
+  const auto mid = static_cast<std::uint64_t>((whole.settle_time - 0.02) / 2.5e-6);
+  const RunSummary half = run_to(c, d / "split", mid, 1);
+  ASSERT_FALSE(half.finished);
+  {
+    System sys;
+    RunState r;
+    load_checkpoint_system(half.checkpoint, sys, r);
+    EXPECT_GE(r.quiet_since, 0.0) << "the checkpoint is inside a quiet spell";
+    EXPECT_LT(r.quiet_since, sys.time);
+  }
+  const RunSummary rest = resume_to(half.checkpoint, 0, 1);
+  ASSERT_TRUE(rest.reached_rest);
+  EXPECT_EQ(rest.steps, whole.steps);
+  EXPECT_EQ(std::memcmp(&rest.settle_time, &whole.settle_time, sizeof(double)), 0);
+  expect_same_state(whole.checkpoint, rest.checkpoint);
+}
+
 TEST(Restart, SpheresResumeGivesTheSameBits) {
   const fs::path d = scratch("spheres");
   const CaseConfig c = write_case(d, spheres_case(300));
