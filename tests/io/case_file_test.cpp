@@ -115,6 +115,19 @@ TEST(CaseFile, BadValuesSayWhatWasExpected) {
   EXPECT_NE(e.find("gate.motion"), std::string::npos) << e;
 }
 
+// [settle] rest_window: 0.05 s unless given, 0 allowed (the old single check), a
+// negative window refused with its key.
+TEST(CaseFile, SettleRestWindow) {
+  EXPECT_DOUBLE_EQ(load_case(write_case(kValid, "window_default")).settle_rest_window, 0.05);
+  const std::string t = kValid + std::string("\n[settle]\nrest_speed = 1e-4\nrest_window = 0\n");
+  const CaseConfig c = load_case(write_case(t, "window_zero"));
+  EXPECT_DOUBLE_EQ(c.settle_rest_window, 0.0);
+  EXPECT_DOUBLE_EQ(c.settle_rest_speed, 1e-4);
+  const std::string e = error_of(kValid + std::string("\n[settle]\nrest_window = -0.1\n"), "window_negative");
+  EXPECT_NE(e.find("settle.rest_window"), std::string::npos) << e;
+  EXPECT_NE(e.find("out of range"), std::string::npos) << e;
+}
+
 TEST(CaseFile, SyntaxErrorNamesTheLine) {
   const std::string e = error_of(replace(kValid, "mu = 0.46", "mu = = 0.46"), "syntax");
   EXPECT_NE(e.find("tangle_case_test_syntax.toml:15:"), std::string::npos) << e;
