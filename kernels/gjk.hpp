@@ -488,9 +488,9 @@ struct CrustContact {
   // patch is empty), and its part of `moments` (weighted by w_bed).
   double bed_ip = 0.0, bed_area = 0.0;
   PatchMoments bed_moments;
-  // The torque on the incident core of an edge whose line bed blends into the point
-  // rule against a plane, per unit k_n [m^2] (contact_patch.hpp, apply_patch): the
-  // gradient of the blend's weight times the two energies' difference; 0 elsewhere.
+  // The torque on the incident core of a patch blending its bed, line bed and point rule,
+  // per unit k_n [m^2] (contact_patch.hpp, apply_patch): the weights' gradients times the
+  // parts' energies' differences; 0 elsewhere (its opposite acts on the reference core).
   Vec3 blend_torque = Vec3::Zero();
 };
 

@@ -130,6 +130,7 @@ struct PatchGeometry {
   PatchMoments moments;       // second moment of the overlap polygon's area about point [m^2]
   PatchMoments moments_p;     // second moment of the weights p+ about point [m^2]
   double mean_p = 0.0;        // int p+ dA / area [m]
+  double energy = 0.0;        // the bed's energy per unit k_n, int p+^2 dA / (2 area) [m^2]
 };
 
 // Integrals of a patch, summed over the pieces of a split face (FaceSplit): the area
@@ -341,7 +342,9 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   if (need_p)
     to_world(std::max(s.iuu / ip - cu * cu, 0.0), s.iuv / ip - cu * cv,
              std::max(s.ivv / ip - cv * cv, 0.0), out.moments_p);
-  out.mean_p = std::abs(ip) / (area_norm > 0.0 ? area_norm : s.area);
+  const double area = area_norm > 0.0 ? area_norm : s.area;
+  out.mean_p = std::abs(ip) / area;
+  out.energy = 0.5 * s.ipp / area;
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&
          std::isfinite(out.mean_p);
@@ -408,19 +411,30 @@ inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detai
   return len > 0.0 ? std::abs(b.g - a.g) / len : 1.0;
 }
 
+// As above, and `other`: the far corner of the quad's other edge at the deepest corner
+// (the deeper of a and b). Its rise above that corner is at least the edge's.
+inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detail::PVert& b,
+                           patch_detail::PVert& other) {
+  const double slope = deepest_edge(v, a, b);
+  int k = 0;
+  for (int i = 1; i < 4; ++i)
+    if (v[i].g < v[k].g) k = i;
+  // The deepest corner is an end of the deepest edge: its neighbour off that edge.
+  const int prev = (k + 3) % 4, next = (k + 1) % 4;
+  const bool edge_is_next = (v[next].u == a.u && v[next].v == a.v && v[next].g == a.g) ||
+                            (v[next].u == b.u && v[next].v == b.v && v[next].g == b.g);
+  other = edge_is_next ? v[prev] : v[next];
+  return slope;
+}
+
 // The line bed's part of a contact: weight (0: the point rule alone), overlap, point.
 struct LinePart {
   double w = 0.0;
   double delta = 0.0;
   Vec3 point = Vec3::Zero();
   double energy = 0.0;         // per unit k_n: int p+^2 ds / (2 l) [m^2]
-  double dw = 0.0;             // d w / d slope
-  Vec3 grad = Vec3::Zero();    // d slope / d (rotation of the incident core), world [1/rad]
+  Vec3 grad_w = Vec3::Zero();  // d w / d (rotation of the incident core), world [1/rad]
 };
-
-inline LinePart line_part(const LineSums& s, double len_norm, double slope, const Vec3& o,
-                          const Vec3& eu, const Vec3& ev, const Vec3& e, double reach,
-                          double crust_ref, double crust_inc);
 
 // The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as
 // four world corners in order around the face; `outward` its outward unit normal.
@@ -514,35 +528,57 @@ inline double bed_weight(double s_faces) {
   return smoothstep01((kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull));
 }
 
+// Where the face's deepest corner points down (the far ends of its two edges about
+// equally high) neither edge lies on the other face, and the deepest edge would switch
+// between them there: the line bed fades out as the ratio of the rises, edge to other
+// edge, goes from kLineRiseFull to 1, so its weight is continuous through the switch.
+inline constexpr double kLineRiseFull = 0.5;
+
 // `ea`, `eb`: the edge whose slope the weight takes (the whole face's deepest edge),
-// reference coordinates.
+// `other` the far corner of the other edge at its deepest end (deepest_edge), reference
+// coordinates. The weight: bed_weight(slope) times the fade of the rises' ratio.
 inline LinePart line_part(const LineSums& s, double len_norm, double slope,
                           const patch_detail::PVert& ea, const patch_detail::PVert& eb,
-                          const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
-                          double reach, double crust_ref, double crust_inc) {
+                          const patch_detail::PVert& other, const Vec3& o, const Vec3& eu,
+                          const Vec3& ev, const Vec3& e, double reach, double crust_ref,
+                          double crust_inc) {
   LinePart l;
-  const double w = bed_weight(slope);
-  if (!(w > 0.0) || !(s.ip > 0.0) || !(len_norm > 0.0)) return l;
+  const double ws = bed_weight(slope);
+  if (!(ws > 0.0) || !(s.ip > 0.0) || !(len_norm > 0.0)) return l;
+  const patch_detail::PVert& c = ea.g <= eb.g ? ea : eb;  // the deepest corner
+  const patch_detail::PVert& far = ea.g <= eb.g ? eb : ea;
+  const double rise = far.g - c.g, rise_other = other.g - c.g;
+  const double ratio = rise_other > 0.0 ? rise / rise_other : 0.0;
+  const double xr = (1.0 - ratio) / (1.0 - kLineRiseFull);
+  const double fade = smoothstep01(xr);
+  if (!(fade > 0.0)) return l;
   const double cu = s.ipu / s.ip, cv = s.ipv / s.ip, gc = reach - s.ipp / s.ip;
   l.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
   l.delta = s.ip / len_norm;
   if (!std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) return l;
-  l.w = w;
+  l.w = ws * fade;
   l.energy = 0.5 * s.ipp / len_norm;
-  // The weight's slope derivative (smoothstep: 6 x (1 - x) dx/ds inside the band), and
-  // the slope's rotation gradient: the edge E = b - a turns by phi x E, so its rise
-  // E . e by phi . (E x e) and its run L by phi . (E x E_in) / L; slope = |rise| / L.
+  // The weight's gradient. A vector E of the incident face turns by phi x E, so its
+  // rise E . e by phi . (E x e) and its run L by phi . (E x E_in) / L. The slope's
+  // weight (smoothstep: 6 x (1 - x) dx/ds inside the band), slope = rise / L; the fade's
+  // (the same inside its band), ratio = rise / rise_other.
+  auto world = [&](const patch_detail::PVert& a, const patch_detail::PVert& b) {
+    return Vec3((b.u - a.u) * eu + (b.v - a.v) * ev + (b.g - a.g) * e);
+  };
   const double x = (kBedSinNone - slope) / (kBedSinNone - kBedSinFull);
   if (x > 0.0 && x < 1.0) {
-    const Vec3 edge = (eb.u - ea.u) * eu + (eb.v - ea.v) * ev + (eb.g - ea.g) * e;
-    const double rise = edge.dot(e);
+    const Vec3 edge = world(c, far);
     const Vec3 run = edge - rise * e;
     const double len = run.norm();
     if (len > 0.0) {
-      l.dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
-      l.grad = ((rise >= 0.0 ? 1.0 : -1.0) / len) *
-               (edge.cross(e) - (rise / (len * len)) * edge.cross(run));
+      const double dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
+      l.grad_w += (fade * dw / len) * (edge.cross(e) - (rise / (len * len)) * edge.cross(run));
     }
+  }
+  if (xr > 0.0 && xr < 1.0 && rise_other > 0.0) {
+    const double df = -6.0 * xr * (1.0 - xr) / (1.0 - kLineRiseFull);
+    l.grad_w += (ws * df / rise_other) *
+                (world(c, far).cross(e) - ratio * world(c, other).cross(e));
   }
   return l;
 }
@@ -565,45 +601,65 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
     for (int r = 0; r < n_ref; ++r)
       line_add(ea, eb, lo[r][0], up[r][0], lo[r][1], up[r][1], bounded, reach, ls);
   }
-  const double slope = deepest_edge(whole, ea, eb);
+  patch_detail::PVert other;
+  const double slope = deepest_edge(whole, ea, eb, other);
   if (split) line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw);
   else lw = ls;
-  return line_part(ls, lw.len, slope, ea, eb, o, eu, ev, e, reach, crust_ref, crust_inc);
+  return line_part(ls, lw.len, slope, ea, eb, other, o, eu, ev, e, reach, crust_ref, crust_inc);
 }
 
-// Blends the patch into the point contact c (GJK's, or the plane's deepest point). The
-// overlap: the bed's mean with the weight wd (the caller's w_face bed_weight(s_faces)),
-// the line bed's with wl = (w_point - wd) line.w, c's deepest with the rest. The point:
-// the line bed's with wl, the patch's (the centroid of p+, continuous: a point that jumps
-// from corner to corner carries the tangential spring's force with it and pumps energy,
-// measured) with w_point - wl, c's with 1 - w_point. The torques take w_face.
-// A plane (`plane`, w_point = 1) blends conservatively where the line bed gives way to
-// the point rule (0 < wl < 1): the energy is k_n (wl U_line + (1 - wl) delta_c^2 / 2 +
-// the bed's), so each part pushes at its own point (the point is the force-weighted one)
-// and the weight's gradient adds the torque -(U_line - delta_c^2 / 2) grad wl
-// (c.blend_torque). Measured before (seed 3 of CrossSettling/PouredColumn after a change
-// of rounding): a cross on two corners, one an arm end's edge on the floor sweeping the
-// band's slopes, rocked at 1.3e-4 m/s with a steady amplitude for 5 s and more.
+// The gradient of the bed's weight wd = w_face bed_weight(s_faces) with respect to a
+// rotation of the incident core (world, [1/rad]; w_face held): the faces' tilt
+// s = |e x n| (e the reference face's normal, n the incident face's outward one) turns
+// by phi . (e . n) (e x n) / s, as n turns by phi x n. Zero outside the band.
+inline Vec3 bed_weight_gradient(const Vec3& e, const Vec3& n_inc, double s_faces, double w_face) {
+  const double x = (kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull);
+  if (!(x > 0.0 && x < 1.0) || !(s_faces > 0.0)) return Vec3::Zero();
+  const double dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
+  return (w_face * dw * e.dot(n_inc) / s_faces) * e.cross(n_inc);
+}
+
+// Blends the patch into the point contact c (GJK's, or the plane's deepest point), by
+// weights of the tilts: the bed wd (the caller's w_face bed_weight(s_faces)), the line
+// bed wl = (w_point - wd) line.w, the point rule (c's deepest overlap) the rest wc. The
+// elastic part is the gradient of one energy, k_n (wd U_bed + wl U_line + wc dc^2 / 2):
+// - the overlap is the weights' mean of the three parts' overlaps, and the point the
+//   force-weighted mean of their own points (the bed's and the line's p-weighted
+//   centroids, c's point: the deepest corner, which switches corners only where an edge
+//   or the face is level, so where wc = 0);
+// - the weights' gradients add the torque c.blend_torque (per unit k_n, on the incident
+//   core) -dE/dphi = -(grad wd ((U_bed - U_c) - line.w (U_line - U_c)) +
+//   (w_point - wd) grad line.w (U_line - U_c)), `dwd` = grad wd (bed_weight_gradient).
+//   The face alignment's weight w_face (0.1 to 0.2 rad, 100 times wider than the beds'
+//   bands) is held: its gradient is left out.
+// Measured before (blending overlaps and points by the weights, the point rule at the
+// centroid of p+): around loops of poses through the bands the elastic force did net
+// work of 4 to 60 % of its gross work (ContactPatch.BlendedBedsDoNoWorkAroundALoop);
+// seed 3 of CrossSettling/PouredColumn after a change of rounding had a cross on two
+// corners, an arm end's edge on the floor sweeping the line band, rocking at 1.3e-4 m/s
+// for ever. The torques take w_face.
 inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
-                        double w_face, double wd, CrustContact& c, bool plane = false) {
+                        double w_face, double wd, const Vec3& dwd, CrustContact& c) {
   c.patch = true;
   c.w_bed = wd;
   if (wd == 1.0 && w_point == 1.0) {
     // The bed takes all (a face lying flat on a face: nearly every patch of a settled
-    // packing): the weights below are exactly 1 and 0.
+    // packing): the weights below are exactly 1 and 0 (and wd's gradient 0).
     c.point = g.point;
     c.delta = g.mean_p;
     c.moments = g.moments;
     return;
   }
-  const double wl = (w_point - wd) * line.w;
-  const double delta = wd * g.mean_p + wl * line.delta + (1.0 - wd - wl) * c.delta;
-  if (plane && wl > 0.0 && wl < 1.0 && delta > 0.0) {
-    const double dc = c.delta;
-    c.blend_torque = -(line.energy - 0.5 * dc * dc) * (w_point - wd) * line.dw * line.grad;
-    c.point = ((delta - wl * line.delta) * g.point + wl * line.delta * line.point) / delta;
+  const double wl = (w_point - wd) * line.w, wc = 1.0 - wd - wl;
+  const double fb = wd * g.mean_p, fl = wl * line.delta, fc = wc * c.delta;
+  const double delta = fb + fl + fc;
+  if (delta > 0.0) {
+    const double uc = 0.5 * c.delta * c.delta;
+    c.blend_torque = -(((g.energy - uc) - line.w * (line.energy - uc)) * dwd +
+                       ((w_point - wd) * (line.energy - uc)) * line.grad_w);
+    c.point = (fb * g.point + fl * line.point + fc * c.point) / delta;
   } else {
-    c.point = (w_point - wl) * g.point + wl * line.point + (1.0 - w_point) * c.point;
+    c.point = (wd * g.point + wl * line.point + wc * c.point);
   }
   c.delta = delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
@@ -785,7 +841,7 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     line = incident_line_bed(o, eu, ev, e, inc.piece, inc.count, rlo, rup, n_ref, true,
                              inc.whole, wlo, wup, split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
-  apply_patch(g, line, w_face, w_face, wd, c);
+  apply_patch(g, line, w_face, w_face, wd, bed_weight_gradient(e, inc.outward, s_faces, w_face), c);
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
@@ -846,7 +902,7 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
                              to_reference(o, eu, ev, nrm, whole), none[0], none[0], inc_split,
                              r, 0.0, r);
   }
-  apply_patch(g, line, 1.0, w_face, wd, c, true);
+  apply_patch(g, line, 1.0, w_face, wd, bed_weight_gradient(nrm, n_inc, s_faces, w_face), c);
 }
 
 }  // namespace tangle

@@ -555,6 +555,7 @@ void System::generic_contacts(NarrowStats& st) {
       if (!(w > 0.0)) continue;
       held[i] = 1.0 - w;
       c.delta *= held[i];
+      c.blend_torque *= held[i];
       if (!(c.delta > 0.0)) {
         c.status = ContactStatus::Separated;
         done[i] = true;
@@ -583,10 +584,12 @@ void System::generic_contacts(NarrowStats& st) {
           // face's edge). Where the plane's bed holds (wd) it is the bed's edge, which
           // carries nothing there; and nothing at all on a buried feature.
           c.delta *= keep * (1.0 - wd);
+          c.blend_torque *= keep * (1.0 - wd);
           c.w_bed = wd;
         } else {
           const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
           c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
+          c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
           const double fa = c.bed_area / area;
           const PatchMoments& bm = c.bed_moments;
           const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
@@ -667,9 +670,10 @@ void System::generic_contacts(NarrowStats& st) {
       torque += tw.torque * n;
       h.rho2 = tw.rho2 > 0.0 ? tw.rho2 : 0.0;
     }
-    // A wall's line bed blending into the point rule: the torque of its weight's
-    // gradient (contact_patch.hpp, apply_patch), on the particle.
-    if (wall) torque += coef.kn * c.blend_torque;
+    // The patch's blend of bed, line bed and point rule: the torque of its weights'
+    // gradients (contact_patch.hpp, apply_patch), on the incident core (the particle of a
+    // wall contact; A where the reference face is B's), its opposite on the other.
+    torque += (wall || c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
     // A duplicate's share (merge weights above): the history evolves unscaled, the
     // outputs carry the share.
     const Vec3 f = share * fo.force;

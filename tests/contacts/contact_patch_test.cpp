@@ -224,6 +224,103 @@ TEST(ContactPatch, LineBedBlendIntoThePointRuleDerivesFromItsEnergy) {
   }
 }
 
+// The elastic force of a contact derives from a potential if it does no work around a
+// closed loop of poses. The arm's deepest core corner is held p_end = 1 um inside the
+// crust (of the floor, or of a 60 x 60 x 2 mm plate: the box-box patch), and its
+// rotation R = R_x(t1) R_y(t2) R_x(roll0) runs around t1 = c1 + a1 cos s,
+// t2 = c2 + a2 sin s. The work per unit k_n of delta n at C and the blend's torque,
+// midpoint rule over 4000 steps, against the loop's gross work sum |dW|.
+struct LoopWork {
+  double net = 0.0, gross = 0.0;
+};
+LoopWork loop_work(bool plate, double roll0, double c1, double a1, double c2, double a2) {
+  const Vec3 h = kArm.shape.core_half_extents;
+  const double p_end = 1e-6, r = kArm.shape.crust;
+  const Piece slab = box_piece(Vec3(0.03, 0.03, 0.001), r);
+  const Pose xs{Vec3(0.01, 0.02, -0.001), Mat3::Identity()};  // its surface at z = 0
+  auto pose = [&](double s) {
+    const Mat3 rot = (Eigen::AngleAxisd(c1 + a1 * std::cos(s), Vec3::UnitX()) *
+                      Eigen::AngleAxisd(c2 + a2 * std::sin(s), Vec3::UnitY()) *
+                      Eigen::AngleAxisd(roll0, Vec3::UnitX())).toRotationMatrix();
+    double low = 1e300;
+    for (int k = 0; k < 8; ++k) {
+      const Vec3 c((k & 1) ? h.x() : -h.x(), (k & 2) ? h.y() : -h.y(), (k & 4) ? h.z() : -h.z());
+      low = std::min(low, (rot * c).z());
+    }
+    return Pose{Vec3(0.01, 0.02, r - p_end - low), rot};
+  };
+  // Force and torque about the arm's centre, per unit k_n.
+  auto load = [&](const Pose& x, Vec3& f, Vec3& t) {
+    NarrowStats st;
+    CrustContact c;
+    double bt_sign = 1.0;
+    if (plate) {
+      std::int8_t axis = -1;
+      std::uint32_t simplex = 0;
+      c = piece_contact(kArm, x, slab, xs, axis, simplex, st);
+      bt_sign = c.ref_b ? 1.0 : -1.0;  // blend_torque is on the incident core
+    } else {
+      const ConvexPiece wall_plate = make_box(Vec3(0, 1, 1), 0.0);
+      c = wall_contact(kArm, x, floor_wall(), wall_plate, Pose{}, st);
+    }
+    EXPECT_EQ(c.status, ContactStatus::Contact);
+    f = c.delta * c.normal;
+    t = (c.point - x.position).cross(f) + bt_sign * c.blend_torque;
+  };
+  LoopWork w;
+  const int n = 4000;
+  const double ds = 2.0 * 3.14159265358979323846 / n;
+  for (int i = 0; i < n; ++i) {
+    const Pose x0 = pose(i * ds), x1 = pose((i + 1) * ds), xm = pose((i + 0.5) * ds);
+    Vec3 f, t;
+    load(xm, f, t);
+    const Eigen::AngleAxisd d(x1.rotation * x0.rotation.transpose());
+    const double dw = f.dot(x1.position - x0.position) + t.dot(d.angle() * d.axis());
+    w.net += dw;
+    w.gross += std::abs(dw);
+  }
+  return w;
+}
+
+TEST(ContactPatch, BlendedBedsDoNoWorkAroundALoop) {
+  // Where the bed (faces within 1e-3 to 2e-3 rad) gives way to the line bed, and the
+  // line bed (an edge sloped 1e-3 to 2e-3 rad) to the point rule, the contact blends them
+  // by weights of the tilts; its elastic force must still derive from one energy.
+  // Loops: the line band (the arm on a long edge, its faces 0.5 rad from the floor, the
+  // edge's slope over 0.3e-3 to 2.7e-3 rad), the same through level (the deepest corner
+  // switching ends), the bed band (a face over 0.3e-3 to 2.7e-3 rad, the long edge's
+  // slope over -0.3e-3 to 0.9e-3), both bands at once (in these two the deepest edge
+  // switches between the long and the short edge), both with the short edge deepest
+  // throughout; on the floor and on a plate (the box-box patch).
+  // Measured before, net over gross work, with session 11's blend (the floor's line bed
+  // blended by energies but the point rule pushing at the centroid of p+; the bed's
+  // weight, and every weight of the box-box patch, blending overlaps and points): 4.4 %,
+  // 13 % and 63 % on the floor (line, bed, both bands), 13 % and 10 % on the plate (line,
+  // bed band); then with all the energies blended but one deepest edge chosen by its
+  // ends' depths: 0.25 % and 34 % (bed, both bands: the line bed's energy jumps where
+  // that edge switches), 3e-8 with the short edge deepest throughout. Now (the line bed fading out where the deepest
+  // corner points down, kLineRiseFull) at most 1.3e-6. Tolerance 1e-4 of the gross work:
+  // the midpoint rule's error over the contact's kinks (where the p+ boundary crosses a
+  // corner, where a band begins).
+  struct Loop {
+    const char* name;
+    double roll0, c1, a1, c2, a2;
+  };
+  const Loop loops[] = {{"line band", 0.5, 0.0, 0.05, 1.5e-3, 1.2e-3},
+                        {"line band through level", 0.5, 0.0, 0.05, 0.5e-3, 1.5e-3},
+                        {"bed band", 0.0, 1.5e-3, 1.2e-3, 0.3e-3, 0.6e-3},
+                        {"both bands", 0.0, 1.6e-3, 1.3e-3, 1.2e-3, 1.1e-3},
+                        {"both bands, short edge deepest", 0.0, 1.5e-3, 0.4e-3, 1.0e-3, 0.5e-3}};
+  for (bool plate : {false, true})
+    for (const Loop& l : loops) {
+      const LoopWork w = loop_work(plate, l.roll0, l.c1, l.a1, l.c2, l.a2);
+      std::printf("%s, %s: net work %.3e, gross %.3e (per unit k_n, m^2), ratio %.2e\n",
+                  plate ? "plate" : "floor", l.name, w.net, w.gross, w.net / w.gross);
+      EXPECT_GT(w.gross, 0.0);
+      EXPECT_LT(std::abs(w.net), 1e-4 * w.gross) << (plate ? "plate, " : "floor, ") << l.name;
+    }
+}
+
 // Total energy of the bodies: kinetic (both parts) and gravitational.
 double energy(const System& s) {
   double e = 0.0;
