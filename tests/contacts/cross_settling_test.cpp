@@ -65,10 +65,10 @@ Diagnostics rest_over(System& sys, double t_end, double window) {
   return d;
 }
 
-// Measured (session 12, with the plane's conservative line-bed blend): the stack's last
-// mode rocks with a period of about 1.4 s and decays by ~70 per half-period; its peaks
-// of the fastest cross are 5.3e-8 m/s at 1.25 s, 7.3e-10 at 1.95 s and 1.0e-11 at 2.65 s
-// (so at 1.5 s, the bound's time before, it was at 1.9e-8). Over 2.0-2.1 s <= 6.9e-10.
+// Measured (session 12, the patch's blends from one energy): the stack's last mode rocks
+// with a period of about 1 s and decays by ~16 per half-period; the fastest cross peaks at
+// 3.8e-8 m/s at 1.3 s, 2.3e-9 at 1.8 s and 1.4e-10 at 2.3 s (at 1.5 s, the check's time
+// before, it is at 1.5e-8: the bound's order). Over 2.0-2.1 s <= 7.6e-10.
 TEST(CrossSettling, StackOfSixCrossesComesToRest) {
   omp_set_num_threads(1);
   System sys = stack(6, false);
