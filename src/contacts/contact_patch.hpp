@@ -130,7 +130,9 @@ struct PatchGeometry {
   PatchMoments moments;       // second moment of the overlap polygon's area about point [m^2]
   PatchMoments moments_p;     // second moment of the weights p+ about point [m^2]
   double mean_p = 0.0;        // int p+ dA / area [m]
-  double energy = 0.0;        // the bed's energy per unit k_n, int p+^2 dA / (2 area) [m^2]
+  // The bed's energy per unit k_n is ipp / (2 area) [m^2] (apply_patch takes it only where
+  // the bed does not take all): int p+^2 dA [m^4] and the area its mean is taken over.
+  double ipp = 0.0, area = 0.0;
 };
 
 // Integrals of a patch, summed over the pieces of a split face (FaceSplit): the area
@@ -342,9 +344,9 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   if (need_p)
     to_world(std::max(s.iuu / ip - cu * cu, 0.0), s.iuv / ip - cu * cv,
              std::max(s.ivv / ip - cv * cv, 0.0), out.moments_p);
-  const double area = area_norm > 0.0 ? area_norm : s.area;
-  out.mean_p = std::abs(ip) / area;
-  out.energy = 0.5 * s.ipp / area;
+  out.area = area_norm > 0.0 ? area_norm : s.area;
+  out.mean_p = std::abs(ip) / out.area;
+  out.ipp = s.ipp;
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&
          std::isfinite(out.mean_p);
@@ -655,7 +657,8 @@ inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_p
   const double delta = fb + fl + fc;
   if (delta > 0.0) {
     const double uc = 0.5 * c.delta * c.delta;
-    c.blend_torque = -(((g.energy - uc) - line.w * (line.energy - uc)) * dwd +
+    const double ub = 0.5 * g.ipp / g.area;
+    c.blend_torque = -(((ub - uc) - line.w * (line.energy - uc)) * dwd +
                        ((w_point - wd) * (line.energy - uc)) * line.grad_w);
     c.point = (fb * g.point + fl * line.point + fc * c.point) / delta;
   } else {
@@ -841,7 +844,8 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     line = incident_line_bed(o, eu, ev, e, inc.piece, inc.count, rlo, rup, n_ref, true,
                              inc.whole, wlo, wup, split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
-  apply_patch(g, line, w_face, w_face, wd, bed_weight_gradient(e, inc.outward, s_faces, w_face), c);
+  const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.outward, s_faces, w_face);
+  apply_patch(g, line, w_face, w_face, wd, dwd, c);
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
@@ -902,7 +906,8 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
                              to_reference(o, eu, ev, nrm, whole), none[0], none[0], inc_split,
                              r, 0.0, r);
   }
-  apply_patch(g, line, 1.0, w_face, wd, bed_weight_gradient(nrm, n_inc, s_faces, w_face), c);
+  const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(nrm, n_inc, s_faces, w_face);
+  apply_patch(g, line, 1.0, w_face, wd, dwd, c);
 }
 
 }  // namespace tangle

@@ -669,11 +669,11 @@ void System::generic_contacts(NarrowStats& st) {
       }
       torque += tw.torque * n;
       h.rho2 = tw.rho2 > 0.0 ? tw.rho2 : 0.0;
+      // The patch's blend of bed, line bed and point rule: the torque of its weights'
+      // gradients (contact_patch.hpp, apply_patch), on the incident core (the particle of
+      // a wall contact; A where the reference face is B's), its opposite on the other.
+      if (c.w_bed < 1.0) torque += (wall || c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
     }
-    // The patch's blend of bed, line bed and point rule: the torque of its weights'
-    // gradients (contact_patch.hpp, apply_patch), on the incident core (the particle of a
-    // wall contact; A where the reference face is B's), its opposite on the other.
-    torque += (wall || c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
     // A duplicate's share (merge weights above): the history evolves unscaled, the
     // outputs carry the share.
     const Vec3 f = share * fo.force;
