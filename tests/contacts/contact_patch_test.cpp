@@ -363,5 +363,52 @@ TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
   EXPECT_LT(worst, 3e-11);
 }
 
+TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
+  // The box-box patch's blends through the bands, in the force loop (system.cpp: the
+  // blend's torque on the incident core, its opposite on the reference core): a bar laid
+  // along another bar lying on the floor, tilted by 1.5e-3 rad about its long axis and
+  // 1e-3 about its width, so it lands and rocks through both bands (the faces' tilt and
+  // its edges' slopes within 1e-3 to 2e-3 rad). Without damping or friction its rocking
+  // (the tilt's 8e-9 J) is not pumped: E - E0 (kinetic and gravitational) rises only by
+  // work done on the bars. Measured over 0.02 s: 3.3e-11 J (the integration's error at
+  // the landings); with the pair's blend torque left out 2.8e-8 J, with its sign flipped
+  // 7.4e-7 J. Bound 2e-10 J. (Over 0.05 s, both bars rocking edge to edge at up to
+  // 9 rad/s, E - E0 wanders by up to 5e-9 J: open, see docs/validation.md.)
+  omp_set_num_threads(1);
+  System sys;
+  use_paper_crosses(sys);
+  sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
+  MaterialSpec m = table1_material(0.0);
+  m.en = 0.999999;
+  m.kt = 0.0;
+  m.gamma_t = 0.0;
+  sys.particle_particle = m;
+  sys.particle_wall = m;
+  sys.walls.push_back(floor_wall());
+  sys.store.add(0, Vec3(0.02, 0.02, 0.0015 - 5.2e-9), Quat::Identity());
+  const Quat q = Quat(Eigen::AngleAxisd(1.5e-3, Vec3::UnitX())) *
+                 Quat(Eigen::AngleAxisd(1e-3, Vec3::UnitY()));
+  // Its lowest point 0.1 um above the lower bar's top (z = 3 mm).
+  const Vec3 h(0.0135, 0.001, 0.0015);
+  double low = 1e300;
+  for (int k = 0; k < 8; ++k)
+    low = std::min(low, (q * Vec3((k & 1) ? h.x() : -h.x(), (k & 2) ? h.y() : -h.y(),
+                                  (k & 4) ? h.z() : -h.z())).z());
+  sys.store.add(0, Vec3(0.02, 0.02, 0.003 - low + 1e-7), q);
+  sys.prepare();
+  const double e0 = energy(sys);
+  double worst = 0.0;
+  std::size_t steps_touching = 0;
+  while (sys.time < 0.02) {
+    sys.step();
+    worst = std::max(worst, energy(sys) - e0);
+    steps_touching += sys.diagnostics().contacts > 0;
+  }
+  std::printf("bar on a bar: energy rise <= %.3e J, the bars touching in %zu of %llu steps\n",
+              worst, steps_touching, static_cast<unsigned long long>(sys.step_count));
+  EXPECT_GT(steps_touching, sys.step_count / 10);  // it hops: touching in about a quarter
+  EXPECT_LT(worst, 2e-10);
+}
+
 }  // namespace
 }  // namespace tangle
