@@ -455,6 +455,7 @@ CaseConfig parse_case(toml::table& root, const std::string& path, const std::str
     c.run_rest_speed = s.positive("rest_speed", c.run_rest_speed);
     c.run_t_min = s.number("t_min", c.run_t_min, 0.0);
     c.run_t_max = s.positive("t_max", c.run_t_max);
+    c.run_rest_window = s.number("rest_window", c.run_rest_window, 0.0);
     s.finish();
   }
   c.output_dir = "runs/" + c.name;

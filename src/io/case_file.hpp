@@ -88,6 +88,7 @@ struct CaseConfig {
   double run_rest_speed = 1e-3;     // [m/s]
   double run_t_min = 0.05;          // [s] the rest criterion is not checked before
   double run_t_max = 2.0;           // [s]
+  double run_rest_window = 0.05;    // [s] at rest this long
   double check_interval = 1e-3;     // [s] of simulated time between stop checks / samples
 
   std::string output_dir;           // default: runs/<case name>

@@ -362,7 +362,7 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     const h5::Group r = f.group("run");
     L.run.visit([&](const char* name, auto& v) {
       using T = std::decay_t<decltype(v)>;
-      // Versions 1-3 have no quiet_since: -1, no quiet spell yet (the settle stage's
+      // Versions 1-3 have no quiet_since: -1, no quiet spell yet (the stage's
       // rest window then starts at the next check).
       if (L.info.version < 4 && std::string_view(name) == "quiet_since") return;
       if constexpr (std::is_same_v<T, double>) v = r.attr_double(name);

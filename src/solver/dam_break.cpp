@@ -297,6 +297,17 @@ class Runner {
     return phase() >= Phase::Run ? sys_.time - st_.t_open : std::numeric_limits<double>::quiet_NaN();
   }
 
+  // Whether the stage has been quiet (`now` at every check) for `window` seconds: the
+  // quiet spell's start is RunState::quiet_since (in the checkpoint), -1 outside one.
+  bool quiet(bool now, double window) {
+    if (!now) {
+      st_.quiet_since = -1.0;
+      return false;
+    }
+    if (!(st_.quiet_since >= 0.0)) st_.quiet_since = sys_.time;
+    return sys_.time - st_.quiet_since >= window;
+  }
+
   // The schedule's decisions at a check step: sample, pour, change phase, snapshot.
   void check() {
     const Diagnostics d = sys_.diagnostics();
@@ -311,12 +322,7 @@ class Runner {
         // (measured: with the mean speed seen at one check, a 30-cross column "rested"
         // at a turning point of one cross rocking on two corners, period 0.02 s, and
         // moved on at 2.4e-7 m/s).
-        if (tp > c_.run_t_min && d.mean_speed < c_.settle_rest_speed) {
-          if (!(st_.quiet_since >= 0.0)) st_.quiet_since = sys_.time;
-        } else {
-          st_.quiet_since = -1.0;
-        }
-        if (st_.quiet_since >= 0.0 && sys_.time - st_.quiet_since >= c_.settle_rest_window)
+        if (quiet(tp > c_.run_t_min && d.mean_speed < c_.settle_rest_speed, c_.settle_rest_window))
           open_gate("rest");
         else if (tp >= c_.settle_t_max) open_gate("t_max");
         break;
@@ -324,8 +330,10 @@ class Runner {
         // At rest: the mean speed below rest_speed and no particle faster than ten times
         // it (measured: a demo column fracturing had its mean speed dip below 2e-3 m/s at
         // 0.16 s while crosses still slid at 6 cm/s; it went on to (L_inf - L0)/L0 = 1.1).
-        if (tp > earliest_rest(c_, st_.h0, sys_.params.gravity.norm()) &&
-            d.mean_speed < c_.run_rest_speed && d.max_speed < 10.0 * c_.run_rest_speed)
+        // Over rest_window as the settle stage's.
+        if (quiet(tp > earliest_rest(c_, st_.h0, sys_.params.gravity.norm()) &&
+                      d.mean_speed < c_.run_rest_speed && d.max_speed < 10.0 * c_.run_rest_speed,
+                  c_.run_rest_window))
           finish("rest");
         else if (tp >= c_.run_t_max) finish("t_max");
         break;
@@ -422,6 +430,7 @@ class Runner {
     for (std::size_t i = 0; i < sys_.store.size(); ++i) st_.x_open[sys_.store.id[i]] = sys_.store.x[i].x();
     st_.t_open = sys_.time;
     st_.phase_start = sys_.time;
+    st_.quiet_since = -1.0;  // the run's quiet spell starts afresh
     if (gate_ == sys_.walls.size()) {  // no gate: a settling case
       finish(why);
       return;

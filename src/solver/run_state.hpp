@@ -41,8 +41,8 @@ struct RunState {
   double particle_steps = 0.0;        // sum over the steps done of the particles stepped
   std::uint64_t checked_step = ~0ull; // System::step_count of the last schedule check done
   std::uint64_t pour_done = 0;        // 1 once pouring has stopped
-  // System::time of the first check of the settle stage's current quiet spell (mean
-  // speed below rest_speed at every check since), -1 outside one [s]; checkpoint version 4
+  // System::time of the first check of the stage's current quiet spell (at rest by the
+  // stage's rule at every check since), -1 outside one [s]; checkpoint version 4
   double quiet_since = -1.0;
   std::string rng;                    // std::mt19937_64 state, as its operator<< writes it
   std::vector<double> x_open;         // x of each particle (by id) when the gate opened [m]

@@ -115,8 +115,8 @@ TEST(CaseFile, BadValuesSayWhatWasExpected) {
   EXPECT_NE(e.find("gate.motion"), std::string::npos) << e;
 }
 
-// [settle] rest_window: 0.05 s unless given, 0 allowed (the old single check), a
-// negative window refused with its key.
+// [settle] and [run] rest_window: 0.05 s unless given, 0 allowed (the old single
+// check), a negative window refused with its key.
 TEST(CaseFile, SettleRestWindow) {
   EXPECT_DOUBLE_EQ(load_case(write_case(kValid, "window_default")).settle_rest_window, 0.05);
   const std::string t = kValid + std::string("\n[settle]\nrest_speed = 1e-4\nrest_window = 0\n");
@@ -126,6 +126,12 @@ TEST(CaseFile, SettleRestWindow) {
   const std::string e = error_of(kValid + std::string("\n[settle]\nrest_window = -0.1\n"), "window_negative");
   EXPECT_NE(e.find("settle.rest_window"), std::string::npos) << e;
   EXPECT_NE(e.find("out of range"), std::string::npos) << e;
+  // [run] likewise.
+  EXPECT_DOUBLE_EQ(c.run_rest_window, 0.05);
+  const std::string r = kValid + std::string("\n[run]\nrest_window = 0.2\n");
+  EXPECT_DOUBLE_EQ(load_case(write_case(r, "run_window")).run_rest_window, 0.2);
+  const std::string e2 = error_of(kValid + std::string("\n[run]\nrest_window = -1\n"), "run_window_negative");
+  EXPECT_NE(e2.find("run.rest_window"), std::string::npos) << e2;
 }
 
 TEST(CaseFile, SyntaxErrorNamesTheLine) {

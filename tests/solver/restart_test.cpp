@@ -210,7 +210,8 @@ TEST(DamBreak, RunEndsAtRestOnlyAfterTheGateClearedTheColumn) {
 // One bead dropped into an empty box (no gate: a settling case), e_n = 0.85, bouncing
 // from about 1 cm for about half a second (t0 (1 + e) / (1 - e), t0 the first fall's
 // 0.05 s). At the top of every bounce its speed passes through zero.
-std::string bouncing_bead_case(double rest_window) {
+// In_run: behind a gate (removed at 0.01 s, before the first landing), the window the run's.
+std::string bouncing_bead_case(double rest_window, bool in_run = false) {
   std::ostringstream s;
   s << R"([simulation]
 dt = 2.5e-6
@@ -230,12 +231,12 @@ height = 0.1
 type = "bead"
 count = 1
 gap = 10.0
-
-[settle]
-rest_speed = 0.02
-rest_window = )" << rest_window << R"(
-t_max = 3.0
 )";
+  if (in_run)
+    s << "\n[gate]\nx = 0.04\nmotion = \"instant\"\n\n[settle]\nrest_speed = 0.0\nt_max = 0.01\n\n"
+      << "[run]\nrest_speed = 0.02\nrest_window = " << rest_window << "\nt_max = 3.0\n";
+  else
+    s << "\n[settle]\nrest_speed = 0.02\nrest_window = " << rest_window << "\nt_max = 3.0\n";
   return s.str();
 }
 
@@ -280,6 +281,26 @@ TEST(DamBreak, SettleRestHoldsOverItsWindow) {
   EXPECT_EQ(rest.steps, whole.steps);
   EXPECT_EQ(std::memcmp(&rest.settle_time, &whole.settle_time, sizeof(double)), 0);
   expect_same_state(whole.checkpoint, rest.checkpoint);
+}
+
+// The run's rest likewise: behind a gate removed before it lands, the bead bounces in
+// the run; with [run] rest_window = 0 the run ends at a bounce's top (the first after
+// t_min = 0.05 s), with 0.05 s on the floor.
+TEST(DamBreak, RunRestHoldsOverItsWindow) {
+  const fs::path d = scratch("run_rest_window");
+  auto bead_height = [](const RunSummary& s) {
+    System sys;
+    RunState r;
+    load_checkpoint_system(s.checkpoint, sys, r);
+    return sys.store.x[0].z() - 3e-3;
+  };
+  const RunSummary once = run_to(write_case(d, bouncing_bead_case(0.0, true)), d / "once", 0, 1);
+  ASSERT_TRUE(once.reached_rest);
+  EXPECT_GT(bead_height(once), 3e-3) << "at a bounce's top";
+  const RunSummary held = run_to(write_case(d, bouncing_bead_case(0.05, true)), d / "held", 0, 1);
+  ASSERT_TRUE(held.reached_rest);
+  EXPECT_GT(held.run_time, once.run_time + 0.3);
+  EXPECT_LT(std::abs(bead_height(held)), 2e-5);
 }
 
 TEST(Restart, SpheresResumeGivesTheSameBits) {
