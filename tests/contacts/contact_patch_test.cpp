@@ -333,13 +333,8 @@ double energy(const System& s) {
   return e;
 }
 
-TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
-  // Without damping or friction the flat contact's elastic force must derive from a
-  // potential: measured, the deepest-corner point and the patch centre with the
-  // deepest overlap both pumped ~1e-10 J (a speed of ~1 mm/s) into a bar laid on the
-  // floor within 0.02 s. Here the energy stays within the elastic energy's swing
-  // (k_n delta^2 / 2 ~ 1e-11 J).
-  omp_set_num_threads(1);
+// Single arms (27 x 2 x 3 mm bars) on the floor with no damping and no friction.
+System elastic_arms_on_the_floor() {
   System sys;
   use_paper_crosses(sys);
   sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
@@ -350,6 +345,17 @@ TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
   sys.particle_particle = m;
   sys.particle_wall = m;
   sys.walls.push_back(floor_wall());
+  return sys;
+}
+
+TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
+  // Without damping or friction the flat contact's elastic force must derive from a
+  // potential: measured, the deepest-corner point and the patch centre with the
+  // deepest overlap both pumped ~1e-10 J (a speed of ~1 mm/s) into a bar laid on the
+  // floor within 0.02 s. Here the energy stays within the elastic energy's swing
+  // (k_n delta^2 / 2 ~ 1e-11 J).
+  omp_set_num_threads(1);
+  System sys = elastic_arms_on_the_floor();
   const Quat q = Quat(Eigen::AngleAxisd(1e-6, Vec3(1, 0.3, 0).normalized())) *
                  Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()));
   sys.store.add(0, Vec3(0.02, 0.02, 0.0015 - 5.2e-9 + 1e-8), q);
@@ -375,16 +381,7 @@ TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
   // 7.4e-7 J. Bound 2e-10 J. (Over 0.05 s, both bars rocking edge to edge at up to
   // 9 rad/s, E - E0 wanders by up to 5e-9 J: open, see docs/validation.md.)
   omp_set_num_threads(1);
-  System sys;
-  use_paper_crosses(sys);
-  sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
-  MaterialSpec m = table1_material(0.0);
-  m.en = 0.999999;
-  m.kt = 0.0;
-  m.gamma_t = 0.0;
-  sys.particle_particle = m;
-  sys.particle_wall = m;
-  sys.walls.push_back(floor_wall());
+  System sys = elastic_arms_on_the_floor();
   sys.store.add(0, Vec3(0.02, 0.02, 0.0015 - 5.2e-9), Quat::Identity());
   const Quat q = Quat(Eigen::AngleAxisd(1.5e-3, Vec3::UnitX())) *
                  Quat(Eigen::AngleAxisd(1e-3, Vec3::UnitY()));
