@@ -399,7 +399,10 @@ inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b,
 
 // The deepest edge of a quad (its two corners lowest, g smallest) in reference
 // coordinates, and its slope |dg| / in-plane length.
-inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detail::PVert& b) {
+// `other` (when given): the far corner of the quad's other edge at the edge's deeper end
+// (a on a tie, as line_part takes it). Its rise above that corner is at least the edge's.
+inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detail::PVert& b,
+                           patch_detail::PVert* other = nullptr) {
   int k = 0;
   double best = v[0].g + v[1].g;
   for (int i = 1; i < 4; ++i)
@@ -409,24 +412,9 @@ inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detai
     }
   a = v[k];
   b = v[(k + 1) % 4];
+  if (other) *other = a.g <= b.g ? v[(k + 3) % 4] : v[(k + 2) % 4];
   const double len = std::hypot(b.u - a.u, b.v - a.v);
   return len > 0.0 ? std::abs(b.g - a.g) / len : 1.0;
-}
-
-// As above, and `other`: the far corner of the quad's other edge at the deepest corner
-// (the deeper of a and b). Its rise above that corner is at least the edge's.
-inline double deepest_edge(const RefQuad& v, patch_detail::PVert& a, patch_detail::PVert& b,
-                           patch_detail::PVert& other) {
-  const double slope = deepest_edge(v, a, b);
-  int k = 0;
-  for (int i = 1; i < 4; ++i)
-    if (v[i].g < v[k].g) k = i;
-  // The deepest corner is an end of the deepest edge: its neighbour off that edge.
-  const int prev = (k + 3) % 4, next = (k + 1) % 4;
-  const bool edge_is_next = (v[next].u == a.u && v[next].v == a.v && v[next].g == a.g) ||
-                            (v[next].u == b.u && v[next].v == b.v && v[next].g == b.g);
-  other = edge_is_next ? v[prev] : v[next];
-  return slope;
 }
 
 // The line bed's part of a contact: weight (0: the point rule alone), overlap, point.
@@ -511,6 +499,9 @@ inline double smoothstep01(double t) {
   return t * t * (3.0 - 2.0 * t);
 }
 
+// Its derivative inside (0, 1) (the caller checks the range).
+inline double smoothstep01_slope(double t) { return 6.0 * t * (1.0 - t); }
+
 // Relative tilt of the two faces below which the overlap is the bed's mean alone and
 // above which it is GJK's deepest overlap; smoothstep in between. The tilt of the
 // faces is a slow variable (it changes with the bodies' orientations, not with the
@@ -567,20 +558,19 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
   auto world = [&](const patch_detail::PVert& a, const patch_detail::PVert& b) {
     return Vec3((b.u - a.u) * eu + (b.v - a.v) * ev + (b.g - a.g) * e);
   };
+  const Vec3 edge = world(c, far);
   const double x = (kBedSinNone - slope) / (kBedSinNone - kBedSinFull);
   if (x > 0.0 && x < 1.0) {
-    const Vec3 edge = world(c, far);
     const Vec3 run = edge - rise * e;
     const double len = run.norm();
     if (len > 0.0) {
-      const double dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
+      const double dw = -smoothstep01_slope(x) / (kBedSinNone - kBedSinFull);
       l.grad_w += (fade * dw / len) * (edge.cross(e) - (rise / (len * len)) * edge.cross(run));
     }
   }
   if (xr > 0.0 && xr < 1.0 && rise_other > 0.0) {
-    const double df = -6.0 * xr * (1.0 - xr) / (1.0 - kLineRiseFull);
-    l.grad_w += (ws * df / rise_other) *
-                (world(c, far).cross(e) - ratio * world(c, other).cross(e));
+    const double df = -smoothstep01_slope(xr) / (1.0 - kLineRiseFull);
+    l.grad_w += (ws * df / rise_other) * (edge.cross(e) - ratio * world(c, other).cross(e));
   }
   return l;
 }
@@ -604,7 +594,7 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
       line_add(ea, eb, lo[r][0], up[r][0], lo[r][1], up[r][1], bounded, reach, ls);
   }
   patch_detail::PVert other;
-  const double slope = deepest_edge(whole, ea, eb, other);
+  const double slope = deepest_edge(whole, ea, eb, &other);
   if (split) line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw);
   else lw = ls;
   return line_part(ls, lw.len, slope, ea, eb, other, o, eu, ev, e, reach, crust_ref, crust_inc);
@@ -617,7 +607,7 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
 inline Vec3 bed_weight_gradient(const Vec3& e, const Vec3& n_inc, double s_faces, double w_face) {
   const double x = (kBedSinNone - s_faces) / (kBedSinNone - kBedSinFull);
   if (!(x > 0.0 && x < 1.0) || !(s_faces > 0.0)) return Vec3::Zero();
-  const double dw = -6.0 * x * (1.0 - x) / (kBedSinNone - kBedSinFull);
+  const double dw = -smoothstep01_slope(x) / (kBedSinNone - kBedSinFull);
   return (w_face * dw * e.dot(n_inc) / s_faces) * e.cross(n_inc);
 }
 

@@ -30,7 +30,8 @@ namespace tangle {
 
 inline constexpr const char* kCheckpointFormat = "tangle-checkpoint";
 // Version 2 adds history/twist (KeyedHistory::twist), version 3 history/rho2 (a patch's
-// last second moment, ContactHistory::rho2); versions 1 and 2 are read too.
+// last second moment, ContactHistory::rho2), version 4 run/quiet_since (RunState); versions
+// 1 to 3 are read too.
 inline constexpr std::int64_t kCheckpointVersion = 4;
 
 // A checkpoint that cannot be used: the message names the file and what is wrong.
