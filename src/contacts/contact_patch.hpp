@@ -305,6 +305,21 @@ inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const 
                  need_area, need_p, s);
 }
 
+// A symmetric tensor of the reference plane, (juu, juv, jvv) on its axes eu, ev, in world
+// components: T = J_uu eu eu^T + J_uv (eu ev^T + ev eu^T) + J_vv ev ev^T.
+inline PatchMoments plane_moments_to_world(double juu, double juv, double jvv, const Vec3& eu,
+                                           const Vec3& ev) {
+  const Vec3 tu = juu * eu + juv * ev, tv = juv * eu + jvv * ev;  // T eu, T ev
+  PatchMoments m;
+  m.xx = tu.x() * eu.x() + tv.x() * ev.x();
+  m.xy = tu.x() * eu.y() + tv.x() * ev.y();
+  m.xz = tu.x() * eu.z() + tv.x() * ev.z();
+  m.yy = tu.y() * eu.y() + tv.y() * ev.y();
+  m.yz = tu.y() * eu.z() + tv.y() * ev.z();
+  m.zz = tu.z() * eu.z() + tv.z() * ev.z();
+  return m;
+}
+
 // The patch from its sums. The reference surface lies crust_ref above its core plane,
 // the incident surface crust_inc below its core face. Returns false when the patch is
 // empty (no part of the incident face over the reference face within reach).
@@ -325,13 +340,7 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   // the weights p+ (a tilted patch: the strip along an edge); a tiny negative
   // variance is rounding.
   auto to_world = [&](double juu, double juv, double jvv, PatchMoments& m) {
-    const Vec3 tu = juu * eu + juv * ev, tv = juv * eu + jvv * ev;  // T eu, T ev
-    m.xx = tu.x() * eu.x() + tv.x() * ev.x();
-    m.xy = tu.x() * eu.y() + tv.x() * ev.y();
-    m.xz = tu.x() * eu.z() + tv.x() * ev.z();
-    m.yy = tu.y() * eu.y() + tv.y() * ev.y();
-    m.yz = tu.y() * eu.z() + tv.y() * ev.z();
-    m.zz = tu.z() * eu.z() + tv.z() * ev.z();
+    m = plane_moments_to_world(juu, juv, jvv, eu, ev);
   };
   double juu = 0.0, juv = 0.0, jvv = 0.0;
   if (need_area) {
@@ -366,6 +375,7 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
 // edge's slope (a slow variable, as the faces' tilt is) between.
 struct LineSums {
   double len = 0, ip = 0, ipu = 0, ipv = 0, ipp = 0;
+  double iuu = 0, iuv = 0, ivv = 0;  // int p+ u^2, p+ u v, p+ v^2 ds (the line's moments)
 };
 
 // Adds the segment a -> b (reference coordinates) clipped to the rectangle
@@ -395,6 +405,18 @@ inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b,
   s.ipu += l * (2.0 * p0 * u0 + p0 * u1 + p1 * u0 + 2.0 * p1 * u1) / 6.0;
   s.ipv += l * (2.0 * p0 * v0 + p0 * v1 + p1 * v0 + 2.0 * p1 * v1) / 6.0;
   s.ipp += l * (p0 * p0 + p0 * p1 + p1 * p1) / 3.0;
+  // int p x y ds for x, y affine along the segment (x0 + tau dx, ...), tau in [0, 1]:
+  // l (p0 x0 y0 + (dp x0 y0 + p0 (x0 dy + y0 dx)) / 2 + (dp (x0 dy + y0 dx) + p0 dx dy) / 3
+  //    + dp dx dy / 4).
+  const double dp = p1 - p0, su = u1 - u0, sv = v1 - v0;
+  auto moment = [&](double x0, double dx, double y0, double dy) {
+    const double c1 = x0 * dy + y0 * dx;
+    return l * (p0 * x0 * y0 + (dp * x0 * y0 + p0 * c1) / 2.0 + (dp * c1 + p0 * dx * dy) / 3.0 +
+                dp * dx * dy / 4.0);
+  };
+  s.iuu += moment(u0, su, u0, su);
+  s.iuv += moment(u0, su, v0, sv);
+  s.ivv += moment(v0, sv, v0, sv);
 }
 
 // The deepest edge of a quad (its two corners lowest, g smallest) in reference
@@ -424,6 +446,9 @@ struct LinePart {
   Vec3 point = Vec3::Zero();
   double energy = 0.0;         // per unit k_n: int p+^2 ds / (2 l) [m^2]
   Vec3 grad_w = Vec3::Zero();  // d w / d (rotation of the incident core), world [1/rad]
+  // The second moment of p+ along the edge about `point` [m^2] (world): its springs'
+  // dashpots resist the edge's rocking about the in-plane axis across it.
+  PatchMoments moments;
 };
 
 // The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as
@@ -551,6 +576,8 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
   if (!std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) return l;
   l.w = ws * fade;
   l.energy = 0.5 * s.ipp / len_norm;
+  l.moments = plane_moments_to_world(std::max(s.iuu / s.ip - cu * cu, 0.0), s.iuv / s.ip - cu * cv,
+                                     std::max(s.ivv / s.ip - cv * cv, 0.0), eu, ev);
   // The weight's gradient. A vector E of the incident face turns by phi x E, so its
   // rise E . e by phi . (E x e) and its run L by phi . (E x E_in) / L. The slope's
   // weight (smoothstep: 6 x (1 - x) dx/ds inside the band), slope = rise / L; the fade's
@@ -657,11 +684,14 @@ inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_p
   c.delta = delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
   // weights only (area moments there would damp a bar falling over about its edge).
-  PatchMoments m = g.moments, mp = g.moments_p;
+  // The line bed's own moments (weight wl) on top: where the face is tilted beyond the
+  // alignment band (w_face = 0, an edge on a wall) they are the contact's only ones.
+  PatchMoments m = g.moments, mp = g.moments_p, ml = line.moments;
   m.scale(wd);
   mp.scale(w_face - wd);
-  c.moments = PatchMoments{m.xx + mp.xx, m.xy + mp.xy, m.xz + mp.xz,
-                           m.yy + mp.yy, m.yz + mp.yz, m.zz + mp.zz};
+  ml.scale(wl);
+  c.moments = PatchMoments{m.xx + mp.xx + ml.xx, m.xy + mp.xy + ml.xy, m.xz + mp.xz + ml.xz,
+                           m.yy + mp.yy + ml.yy, m.yz + mp.yz + ml.yz, m.zz + mp.zz + ml.zz};
 }
 
 // A split face whose strips hold no patch while the whole face would: the contact is

@@ -151,6 +151,35 @@ TEST(ContactPatch, EdgeOnFloorIsALineBedThroughLevel) {
   EXPECT_LT(max_jump, 1e-3);
 }
 
+TEST(ContactPatch, LineBedCarriesTheEdgesMoments) {
+  // A line bed is a row of springs and dashpots along the edge: its moments are the
+  // p-weighted second moment along the edge about its point (the patch torques of the
+  // force loop, system.cpp: the rocking dashpots and the twisting spring). Before, a line
+  // bed whose face was tilted beyond the alignment band (0.2 rad, as here) had none, and
+  // a cross resting on a corner and on such an edge rocked about the line through the two
+  // for 10 s and more (the dashpots of its two points lie on that line).
+  const double p = 1e-6, len = 2.0 * kArm.shape.core_half_extents.x();
+  const EdgeOnFloor level = arm_on_edge(p, 0.0);
+  ASSERT_EQ(level.c.status, ContactStatus::Contact);
+  const double j0 = len * len / 12.0;  // uniform p along the edge
+  EXPECT_NEAR(level.c.moments.xx, j0, 1e-9 * j0);
+  for (double m : {level.c.moments.xy, level.c.moments.xz, level.c.moments.yy,
+                   level.c.moments.yz, level.c.moments.zz})
+    EXPECT_NEAR(m, 0.0, 1e-9 * j0);
+  for (double slope : {-5e-5, 5e-5}) {
+    // p = p_mid + slope s along the edge (s in [-L/2, L/2]): the centroid at
+    // c = slope L^2 / (12 p), the variance L^2 / 12 - c^2; the moments are taken in the
+    // reference plane (as a face's), along the edge's projection (cos slope, 0, 0).
+    const EdgeOnFloor e = arm_on_edge(p, slope);
+    ASSERT_EQ(e.c.status, ContactStatus::Contact);
+    const double c = std::sin(slope) * len * len / (12.0 * p);
+    const double j = (j0 - c * c) * std::cos(slope) * std::cos(slope);
+    EXPECT_NEAR(e.c.moments.xx, j, 1e-9 * j0);
+    EXPECT_NEAR(e.c.moments.trace(), j, 1e-9 * j0);
+    EXPECT_NEAR(e.c.moments.xz, 0.0, 1e-9 * j0);
+  }
+}
+
 // The line bed's energy per k_n, U = (1 / 2 l) int p+^2 ds along the lowest core edge
 // (l its length), computed here from the edge's two ends (p is affine along it).
 double line_energy(const EdgeOnFloor& e) {
