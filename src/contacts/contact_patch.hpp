@@ -787,6 +787,29 @@ inline void incident_quads(const Vec3& hi, const Pose& xi, const Vec3& e, const 
   }
 }
 
+// The reference face (half extents h, in-plane axes u, v) as rectangles lo-up in (u, v):
+// the whole face, or the two strips of a split one (FaceSplit fs) when the incident face
+// comes over its band. Returns their count.
+inline int reference_rects(const Vec3& h, int u, int v, const FaceSplit* fs, const IncidentQuads& inc,
+                           double (&rlo)[2][2], double (&rup)[2][2]) {
+  for (int r = 0; r < 2; ++r) {
+    rlo[r][0] = -h[u];
+    rlo[r][1] = -h[v];
+    rup[r][0] = h[u];
+    rup[r][1] = h[v];
+  }
+  if (!(fs && fs->along >= 0)) return 1;
+  const int j = fs->along == u ? 0 : 1;
+  // The incident pieces' extent along the split's axis is the whole face's, but for
+  // the band they leave out, which lies inside it.
+  double bb[4];
+  ref_box(inc.count == 1 ? inc.piece[0] : inc.whole, bb);
+  if (bb[2 * j + 1] < fs->lo || bb[2 * j] > fs->hi) return 1;
+  rup[0][j] = fs->lo;
+  rlo[1][j] = fs->hi;
+  return 2;
+}
+
 // Two box cores in contact c (GJK's: normal from B to A, overlap, point): the patch of
 // the face best aligned with the normal (A's face facing -n or B's face facing n).
 inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
@@ -815,26 +838,11 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   c.face_a = static_cast<std::int8_t>(ref_b ? inc.face : ref_face);
   c.face_b = static_cast<std::int8_t>(ref_b ? ref_face : inc.face);
   c.ref_b = ref_b ? 1 : 0;
-  // The reference face, or the two strips of a split one (when the incident face comes
-  // over its band).
   const FaceSplit* ref_splits = ref_b ? split_b : split_a;
-  const FaceSplit* fs = ref_splits ? &ref_splits[ref_face] : nullptr;
-  bool ref_split = fs && fs->along >= 0;
-  double rlo[2][2] = {{-h[u], -h[v]}, {-h[u], -h[v]}}, rup[2][2] = {{h[u], h[v]}, {h[u], h[v]}};
-  if (ref_split) {
-    const int j = fs->along == u ? 0 : 1;
-    // The incident pieces' extent along the split's axis is the whole face's, but for
-    // the band they leave out, which lies inside it.
-    double bb[4];
-    ref_box(inc.count == 1 ? inc.piece[0] : inc.whole, bb);
-    if (bb[2 * j + 1] < fs->lo || bb[2 * j] > fs->hi) {
-      ref_split = false;
-    } else {
-      rup[0][j] = fs->lo;
-      rlo[1][j] = fs->hi;
-    }
-  }
-  const int n_ref = ref_split ? 2 : 1;
+  double rlo[2][2], rup[2][2];
+  const int n_ref = reference_rects(h, u, v, ref_splits ? &ref_splits[ref_face] : nullptr, inc,
+                                    rlo, rup);
+  const bool ref_split = n_ref == 2;
   const double w_face = smoothstep01((align - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
   const double s_faces = e.cross(inc.outward).norm();
   const double wd = w_face * bed_weight(s_faces);
@@ -870,6 +878,35 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
   c.bed_moments.scale(wd);
+}
+
+// The overlap area of face `fb` of box core B (the reference, its plane) and face `fa` of
+// box core A (the incident face), face indices 2 axis + (outward along +axis), each without
+// the band its FaceSplit leaves to another piece: the area a box-box patch between these
+// faces takes its bed's mean over, whatever their gap (box_box_patch with B's face the
+// reference). 0 when A's face is not the one facing B's. The force loop's one bed per
+// plane (system.cpp) counts it for the piece pairs of a plane pair that do not touch.
+inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceSplit* split_a,
+                                     int fa, const Vec3& hb, const Pose& xb,
+                                     const FaceSplit* split_b, int fb) {
+  const int k = fb / 2;
+  const double s = fb % 2 ? 1.0 : -1.0;
+  const Vec3 e = s * xb.rotation.col(k);
+  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  const Vec3 o = xb.position + (s * hb[k]) * xb.rotation.col(k);
+  const Vec3 eu = xb.rotation.col(u), ev = xb.rotation.col(v);
+  IncidentQuads inc;
+  incident_quads(ha, xa, e, split_a, o, eu, ev, -hb[u], hb[u], -hb[v], hb[v], inc);
+  if (inc.face != fa) return 0.0;
+  const FaceSplit* fs = split_b ? &split_b[fb] : nullptr;
+  double rlo[2][2], rup[2][2];
+  const int n_ref = reference_rects(hb, u, v, fs, inc, rlo, rup);
+  PatchSums sums;
+  for (int r = 0; r < n_ref; ++r)
+    for (int i = 0; i < inc.count; ++i)
+      face_patch_add(rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, inc.piece[i], -1e300,
+                     false, false, sums);
+  return sums.area;
 }
 
 // A box core (half extents h, pose x, crust r) in contact c with a plane (point q, unit

@@ -481,6 +481,37 @@ void System::generic_contacts(NarrowStats& st) {
   // (Cross.FaceSlidingOverTheSeamFeelsOneBed), a force field with no potential; a box's
   // edge tilted 0.03 rad crossing that edge, 1.97 k_n delta (Cross.TiltedEdgeCrossing-
   // TheSeamFeelsOneContact).
+  // The overlap area of the faces in planes (plane_a, plane_b) of the rows of group
+  // k0 .. k0 + nk that do not touch (box_faces_overlap_area; a row whose pieces' bounding
+  // spheres are apart has none).
+  auto idle_overlap = [&](const CrustContact* cc, std::uint32_t k0, std::uint32_t nk,
+                          const ParticleType& ta, const ParticleType& tb, int plane_a,
+                          int plane_b) {
+    double area = 0.0;
+    for (std::uint32_t j = 0; j < nk; ++j) {
+      if (cc[j].status == ContactStatus::Contact) continue;
+      const PairContact& pc = cs.pairs[k0 + j];
+      const Piece& pa = ta.pieces[pc.pa];
+      const Piece& pb = tb.pieces[pc.pb];
+      if (pa.kind != PieceKind::Box || pb.kind != PieceKind::Box) continue;
+      int fa = -1, fb = -1;
+      for (int f = 0; f < 6; ++f) {
+        if (pa.face_plane[f] == plane_a) fa = f;
+        if (pb.face_plane[f] == plane_b) fb = f;
+      }
+      if (fa < 0 || fb < 0) continue;
+      const Pose& xa = piece_pose_[piece_offset_[pc.a] + pc.pa];
+      const Pose& xb = piece_pose_[piece_offset_[pc.b] + pc.pb];
+      if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius))
+        continue;
+      area += box_faces_overlap_area(pa.shape.core_half_extents, xa,
+                                     pa.has_face_split ? pa.face_split.data() : nullptr, fa,
+                                     pb.shape.core_half_extents, xb,
+                                     pb.has_face_split ? pb.face_split.data() : nullptr, fb);
+    }
+    return area;
+  };
+
   auto one_bed_per_plane = [&](CrustContact* cc, std::uint32_t k0, std::uint32_t k1,
                                const ParticleType& ta, const ParticleType& tb, double* held) {
     const std::uint32_t nk = k1 - k0;
@@ -564,18 +595,28 @@ void System::generic_contacts(NarrowStats& st) {
     for (std::uint32_t i = 0; i < nk; ++i) {
       if (done[i]) continue;
       std::uint32_t members[kMaxPieces * kMaxPieces];
+      // (members: the touching rows of plane pair (plane_a[i], plane_b[i]).)
       std::uint32_t m = 0;
       for (std::uint32_t j = i; j < nk; ++j)
         if (!done[j] && plane_a[j] == plane_a[i] && plane_b[j] == plane_b[i]) {
           members[m++] = j;
           done[j] = true;
         }
-      if (m < 2) continue;
       double area = 0.0, wd = 0.0;
       for (std::uint32_t r = 0; r < m; ++r) {
         area += cc[members[r]].bed_area;
         if (cc[members[r]].bed_area > 0.0) wd = std::max(wd, cc[members[r]].w_bed);
       }
+      // The bed is the faces' whole overlap: the piece pairs of this plane pair that do not
+      // touch count their overlap too (box_faces_overlap_area), so that the bed's area does
+      // not jump as one of them comes into contact. Measured before (seed 12 of the
+      // 30-cross column with the line beds' moments): a cross lying face down on another,
+      // two of their four arm pairs touching and a third opening and closing, the union's
+      // area jumping by 62 % each time; the pair's contacts did +1.1e-8 J per 0.05 s and
+      // the column chattered at 8e-5 m/s for as long as it was run.
+      const double idle = wd > 0.0 ? idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i]) : 0.0;
+      if (m < 2 && !(idle > 0.0)) continue;
+      area += idle;
       for (std::uint32_t r = 0; r < m; ++r) {
         CrustContact& c = cc[members[r]];
         const double keep = 1.0 - buried(members[r]);
@@ -745,7 +786,16 @@ void System::generic_contacts(NarrowStats& st) {
       apply(hist[k], cs.pair_active[k], cs.pair_out[slot], c, pp_coeffs_[ci], pp_reff_[ci], a,
             v[b], w[b], x[b], false, share);
     };
-    if (touching < 2) {
+    // One touching row with a bed: its plane's bed still counts the overlap of the pair's
+    // rows that do not touch (one_bed_per_plane).
+    bool lone_bed = false;
+    if (touching == 1 && k1 - k0 >= 2)
+      for (std::uint32_t k = k0; k < k1; ++k) {
+        const CrustContact& c = cc[k - k0];
+        lone_bed = lone_bed || (c.status == ContactStatus::Contact && c.face_a >= 0 &&
+                                c.bed_area > 0.0 && c.w_bed > 0.0);
+      }
+    if (touching < 2 && !lone_bed) {
       for (std::uint32_t k = k0; k < k1; ++k) emit(k, 1.0);
       continue;
     }

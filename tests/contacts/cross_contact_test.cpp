@@ -268,5 +268,37 @@ TEST(Cross, EdgeLyingAcrossTheCentreSquareFeelsOneContact) {
   EXPECT_NEAR(hi / kd, 1.0, 1e-3);
 }
 
+TEST(Cross, BedOfATurnedCrossGrowsWithoutJumpsAsItsArmsTouch) {
+  // A cross face down on a flat cross, turned by 0.3 rad and tilted by 4e-4 rad, lowered
+  // through contact: its four arm pairs touch one after the other, and their beds are one
+  // bed over the faces' whole overlap (system.cpp, one bed per plane). Its area must not
+  // depend on which arm pairs touch, or the force jumps as one comes into contact and
+  // the field has no potential (measured: the bed's area grew by 62 % as a third arm pair
+  // touched, and a cross lying so in a poured column chattered at 8e-5 m/s for good).
+  // Sampled every 2 nm of height over 12 um: between two samples the force may change by
+  // no more than the bed's stiffness k_n allows (k_n 2 nm), twice that for the tolerance.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const Quat q = Quat(Eigen::AngleAxisd(4e-4, Vec3(0.6, 0.8, 0.0))) *
+                 Quat(Eigen::AngleAxisd(0.3, Vec3::UnitZ()));
+  const double kn = 4.5e5, dz = 2e-9;
+  // The probe's centre 3 mm above the base's (the two cores' half thicknesses and crusts)
+  // less the sink; from 6 um above first contact to 6 um into it.
+  double prev = 0.0, worst = 0.0, worst_z = 0.0;
+  std::size_t most = 0;
+  for (int i = 0; i <= 6000; ++i) {
+    const double sink = -6e-6 + i * dz;
+    const System sys = probe_system(cross, cross, Vec3(0.0005, -0.0003, 0.003 - sink), q);
+    const double fz = sys.store.f[sys.store.index_of_id[1]].z();
+    most = std::max(most, sys.contacts.active_pair_count());
+    if (i > 0 && std::abs(fz - prev) > worst) worst = std::abs(fz - prev), worst_z = sink;
+    prev = fz;
+  }
+  std::printf("turned cross lowered onto a cross: largest force step %.3e N (k_n dz = %.3e N) "
+              "at a sink of %.3e m; up to %zu piece pairs touching; final force %.3e N\n",
+              worst, kn * dz, worst_z, most, prev);
+  EXPECT_GE(most, 3u);
+  EXPECT_LT(worst, 2.0 * kn * dz) << "at a sink of " << worst_z;
+}
+
 }  // namespace
 }  // namespace tangle
