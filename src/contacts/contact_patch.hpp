@@ -889,12 +889,30 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
 inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceSplit* split_a,
                                      int fa, const Vec3& hb, const Pose& xb,
                                      const FaceSplit* split_b, int fb) {
-  const int k = fb / 2;
-  const double s = fb % 2 ? 1.0 : -1.0;
+  static constexpr int kNext[3] = {1, 2, 0}, kPrev[3] = {2, 0, 1};
+  const int k = fb >> 1;
+  const double s = fb & 1 ? 1.0 : -1.0;
   const Vec3 e = s * xb.rotation.col(k);
-  const int u = (k + 1) % 3, v = (k + 2) % 3;
+  const int u = kNext[k], v = kPrev[k];
   const Vec3 o = xb.position + (s * hb[k]) * xb.rotation.col(k);
   const Vec3 eu = xb.rotation.col(u), ev = xb.rotation.col(v);
+  // Most such faces lie apart (arms that do not cross): seen along e, in B's plane, B's
+  // face is the rectangle |u| <= hb_u, |v| <= hb_v and A's the parallelogram of centre
+  // (du, dv) and half edges ha_1 p1, ha_2 p2; apart on one of their four edge normals
+  // (a separating-axis test in the plane) before any clipping.
+  const int ma = fa >> 1, a1 = kNext[ma], a2 = kPrev[ma];
+  const Vec3 ea1 = xa.rotation.col(a1), ea2 = xa.rotation.col(a2);
+  const Vec3 d = xa.position + (fa & 1 ? ha[ma] : -ha[ma]) * xa.rotation.col(ma) - o;
+  const double du = d.dot(eu), dv = d.dot(ev);
+  const double p1u = ea1.dot(eu), p1v = ea1.dot(ev), p2u = ea2.dot(eu), p2v = ea2.dot(ev);
+  if (std::abs(du) > hb[u] + std::abs(p1u) * ha[a1] + std::abs(p2u) * ha[a2] ||
+      std::abs(dv) > hb[v] + std::abs(p1v) * ha[a1] + std::abs(p2v) * ha[a2] ||
+      // the normal of p1, (-p1v, p1u), and of p2
+      std::abs(p1u * dv - p1v * du) >
+          std::abs(p1u * p2v - p1v * p2u) * ha[a2] + std::abs(p1v) * hb[u] + std::abs(p1u) * hb[v] ||
+      std::abs(p2u * dv - p2v * du) >
+          std::abs(p2u * p1v - p2v * p1u) * ha[a1] + std::abs(p2v) * hb[u] + std::abs(p2u) * hb[v])
+    return 0.0;
   IncidentQuads inc;
   incident_quads(ha, xa, e, split_a, o, eu, ev, -hb[u], hb[u], -hb[v], hb[v], inc);
   if (inc.face != fa) return 0.0;

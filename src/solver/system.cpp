@@ -481,12 +481,56 @@ void System::generic_contacts(NarrowStats& st) {
   // (Cross.FaceSlidingOverTheSeamFeelsOneBed), a force field with no potential; a box's
   // edge tilted 0.03 rad crossing that edge, 1.97 k_n delta (Cross.TiltedEdgeCrossing-
   // TheSeamFeelsOneContact).
+  // How far inside piece p the body-frame point l lies: 1 inside, 0 one crust outside.
+  auto inside = [](const Piece& p, const Vec3& l) {
+    const double tol = p.shape.crust;
+    return smoothstep01(1.0 + piece_inside_depth(p, l, tol) / tol);
+  };
+  // How deep the contact point of row pc (contact c) lies within another piece of its
+  // incident body.
+  auto buried_in_other_piece = [&](const CrustContact& c, const PairContact& pc,
+                                   const ParticleType& ta, const ParticleType& tb) {
+    const std::uint32_t body = c.ref_b ? pc.a : pc.b;
+    const ParticleType& t = c.ref_b ? ta : tb;
+    const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
+    const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
+    double beta = 0.0;
+    for (std::size_t j = 0; j < t.pieces.size(); ++j)
+      if (j != own) beta = std::max(beta, inside(t.pieces[j], l));
+    return beta;
+  };
+  // A touching row of a plane's bed of overlap `area` (the union's) and bed weight wd,
+  // its non-bed parts kept by `keep` (1 - how buried its point is).
+  auto share_plane_bed = [](CrustContact& c, double area, double wd, double keep) {
+    if (!(c.bed_area > 0.0)) {
+      // No patch: a point contact of the faces' features (an edge beside the other
+      // face's edge). Where the plane's bed holds (wd) it is the bed's edge, which
+      // carries nothing there; and nothing at all on a buried feature.
+      c.delta *= keep * (1.0 - wd);
+      c.blend_torque *= keep * (1.0 - wd);
+      c.w_bed = wd;
+    } else {
+      const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
+      c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
+      c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
+      const double fa = c.bed_area / area;
+      const PatchMoments& bm = c.bed_moments;
+      const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
+      c.moments = PatchMoments{fa * bm.xx + keep * (t.xx - bm.xx), fa * bm.xy + keep * (t.xy - bm.xy),
+                               fa * bm.xz + keep * (t.xz - bm.xz), fa * bm.yy + keep * (t.yy - bm.yy),
+                               fa * bm.yz + keep * (t.yz - bm.yz), fa * bm.zz + keep * (t.zz - bm.zz)};
+    }
+    if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
+  };
+
   // The overlap area of the faces in planes (plane_a, plane_b) of the rows of group
   // k0 .. k0 + nk that do not touch (box_faces_overlap_area; a row whose pieces' bounding
   // spheres are apart has none).
+  // guess_a, guess_b: the faces to try first (a touching row's: the planes' faces of the
+  // other pieces of a cross have the same index).
   auto idle_overlap = [&](const CrustContact* cc, std::uint32_t k0, std::uint32_t nk,
                           const ParticleType& ta, const ParticleType& tb, int plane_a,
-                          int plane_b) {
+                          int plane_b, int guess_a, int guess_b) {
     double area = 0.0;
     for (std::uint32_t j = 0; j < nk; ++j) {
       if (cc[j].status == ContactStatus::Contact) continue;
@@ -494,11 +538,12 @@ void System::generic_contacts(NarrowStats& st) {
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
       if (pa.kind != PieceKind::Box || pb.kind != PieceKind::Box) continue;
-      int fa = -1, fb = -1;
-      for (int f = 0; f < 6; ++f) {
+      int fa = pa.face_plane[guess_a] == plane_a ? guess_a : -1;
+      int fb = pb.face_plane[guess_b] == plane_b ? guess_b : -1;
+      for (int f = 0; f < 6 && fa < 0; ++f)
         if (pa.face_plane[f] == plane_a) fa = f;
+      for (int f = 0; f < 6 && fb < 0; ++f)
         if (pb.face_plane[f] == plane_b) fb = f;
-      }
       if (fa < 0 || fb < 0) continue;
       const Pose& xa = piece_pose_[piece_offset_[pc.a] + pc.pa];
       const Pose& xb = piece_pose_[piece_offset_[pc.b] + pc.pb];
@@ -526,24 +571,7 @@ void System::generic_contacts(NarrowStats& st) {
       plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
-    // How far inside piece p the body-frame point l lies: 1 inside, 0 one crust outside.
-    auto inside = [](const Piece& p, const Vec3& l) {
-      const double tol = p.shape.crust;
-      return smoothstep01(1.0 + piece_inside_depth(p, l, tol) / tol);
-    };
-    // How deep the contact point of row i lies within another piece of its incident body.
-    auto buried = [&](std::uint32_t i) {
-      const CrustContact& c = cc[i];
-      const PairContact& pc = cs.pairs[k0 + i];
-      const std::uint32_t body = c.ref_b ? a : b;
-      const ParticleType& t = c.ref_b ? ta : tb;
-      const std::uint16_t own = c.ref_b ? pc.pa : pc.pb;
-      const Vec3 l = store.q[body].conjugate() * (c.point - x[body]);
-      double beta = 0.0;
-      for (std::size_t j = 0; j < t.pieces.size(); ++j)
-        if (j != own) beta = std::max(beta, inside(t.pieces[j], l));
-      return beta;
-    };
+    auto buried = [&](std::uint32_t i) { return buried_in_other_piece(cc[i], cs.pairs[k0 + i], ta, tb); };
     // A row whose patch is empty because its incident feature lies over the band of its
     // reference face that another piece of the reference body covers (FaceSplit: the
     // cross's centre square) is a point contact there that the covering piece's row
@@ -614,32 +642,13 @@ void System::generic_contacts(NarrowStats& st) {
       // two of their four arm pairs touching and a third opening and closing, the union's
       // area jumping by 62 % each time; the pair's contacts did +1.1e-8 J per 0.05 s and
       // the column chattered at 8e-5 m/s for as long as it was run.
-      const double idle = wd > 0.0 ? idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i]) : 0.0;
+      const double idle =
+          wd > 0.0 ? idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i], cc[i].face_a, cc[i].face_b)
+                   : 0.0;
       if (m < 2 && !(idle > 0.0)) continue;
       area += idle;
-      for (std::uint32_t r = 0; r < m; ++r) {
-        CrustContact& c = cc[members[r]];
-        const double keep = 1.0 - buried(members[r]);
-        if (!(c.bed_area > 0.0)) {
-          // No patch: a point contact of the faces' features (an edge beside the other
-          // face's edge). Where the plane's bed holds (wd) it is the bed's edge, which
-          // carries nothing there; and nothing at all on a buried feature.
-          c.delta *= keep * (1.0 - wd);
-          c.blend_torque *= keep * (1.0 - wd);
-          c.w_bed = wd;
-        } else {
-          const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
-          c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
-          c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
-          const double fa = c.bed_area / area;
-          const PatchMoments& bm = c.bed_moments;
-          const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
-          c.moments = PatchMoments{fa * bm.xx + keep * (t.xx - bm.xx), fa * bm.xy + keep * (t.xy - bm.xy),
-                                   fa * bm.xz + keep * (t.xz - bm.xz), fa * bm.yy + keep * (t.yy - bm.yy),
-                                   fa * bm.yz + keep * (t.yz - bm.yz), fa * bm.zz + keep * (t.zz - bm.zz)};
-        }
-        if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
-      }
+      for (std::uint32_t r = 0; r < m; ++r)
+        share_plane_bed(cc[members[r]], area, wd, 1.0 - buried(members[r]));
     }
   };
 
@@ -786,16 +795,23 @@ void System::generic_contacts(NarrowStats& st) {
       apply(hist[k], cs.pair_active[k], cs.pair_out[slot], c, pp_coeffs_[ci], pp_reff_[ci], a,
             v[b], w[b], x[b], false, share);
     };
-    // One touching row with a bed: its plane's bed still counts the overlap of the pair's
-    // rows that do not touch (one_bed_per_plane).
-    bool lone_bed = false;
-    if (touching == 1 && k1 - k0 >= 2)
-      for (std::uint32_t k = k0; k < k1; ++k) {
-        const CrustContact& c = cc[k - k0];
-        lone_bed = lone_bed || (c.status == ContactStatus::Contact && c.face_a >= 0 &&
-                                c.bed_area > 0.0 && c.w_bed > 0.0);
-      }
-    if (touching < 2 && !lone_bed) {
+    if (touching < 2) {
+      // One touching row with a bed: its plane's bed still counts the overlap of the pair's
+      // rows that do not touch (one_bed_per_plane; nothing to merge).
+      if (touching == 1 && k1 - k0 >= 2)
+        for (std::uint32_t k = k0; k < k1; ++k) {
+          CrustContact& c = cc[k - k0];
+          if (c.status != ContactStatus::Contact) continue;
+          if (c.face_a >= 0 && c.bed_area > 0.0 && c.w_bed > 0.0) {
+            const PairContact& pc = cs.pairs[k];
+            const double idle =
+                idle_overlap(cc, k0, k1 - k0, ta, tb, ta.pieces[pc.pa].face_plane[c.face_a],
+                             tb.pieces[pc.pb].face_plane[c.face_b], c.face_a, c.face_b);
+            if (idle > 0.0)
+              share_plane_bed(c, c.bed_area + idle, c.w_bed, 1.0 - buried_in_other_piece(c, pc, ta, tb));
+          }
+          break;
+        }
       for (std::uint32_t k = k0; k < k1; ++k) emit(k, 1.0);
       continue;
     }
