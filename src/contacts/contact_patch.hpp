@@ -562,7 +562,7 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
                           double crust_inc) {
   LinePart l;
   const double ws = bed_weight(slope);
-  if (!(ws > 0.0) || !(s.ip > 0.0) || !(len_norm > 0.0)) return l;
+  if (!(ws > 0.0) || !(len_norm > 0.0)) return l;
   const patch_detail::PVert& c = ea.g <= eb.g ? ea : eb;  // the deepest corner
   const patch_detail::PVert& far = ea.g <= eb.g ? eb : ea;
   const double rise = far.g - c.g, rise_other = other.g - c.g;
@@ -570,14 +570,24 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
   const double xr = (1.0 - ratio) / (1.0 - kLineRiseFull);
   const double fade = smoothstep01(xr);
   if (!(fade > 0.0)) return l;
-  const double cu = s.ipu / s.ip, cv = s.ipv / s.ip, gc = reach - s.ipp / s.ip;
-  l.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
-  l.delta = s.ip / len_norm;
-  if (!std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) return l;
+  // An edge over the reference face but out of reach (lifted, p+ = 0 all along it) keeps
+  // its weight with no overlap and no energy: its weight is a function of the tilts alone.
+  // Measured before (its weight dropped to 0 there, and the point rule took it): a bar
+  // rocking on a bar, undamped, gained 2.3e-9 J in one step as the edge lifted off while
+  // the point rule's overlap (7e-7 m, a corner at the lower bar's end) was 100 times the
+  // bed's.
+  if (s.ip > 0.0) {
+    const double cu = s.ipu / s.ip, cv = s.ipv / s.ip, gc = reach - s.ipp / s.ip;
+    l.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
+    l.delta = s.ip / len_norm;
+    if (!std::isfinite(l.point.x() + l.point.y() + l.point.z() + l.delta)) return LinePart{};
+    l.energy = 0.5 * s.ipp / len_norm;
+    l.moments = plane_moments_to_world(std::max(s.iuu / s.ip - cu * cu, 0.0), s.iuv / s.ip - cu * cv,
+                                       std::max(s.ivv / s.ip - cv * cv, 0.0), eu, ev);
+  } else {
+    l.point = o + c.u * eu + c.v * ev;  // carries nothing (delta 0)
+  }
   l.w = ws * fade;
-  l.energy = 0.5 * s.ipp / len_norm;
-  l.moments = plane_moments_to_world(std::max(s.iuu / s.ip - cu * cu, 0.0), s.iuv / s.ip - cu * cv,
-                                     std::max(s.ivv / s.ip - cv * cv, 0.0), eu, ev);
   // The weight's gradient. A vector E of the incident face turns by phi x E, so its
   // rise E . e by phi . (E x e) and its run L by phi . (E x E_in) / L. The slope's
   // weight (smoothstep: 6 x (1 - x) dx/ds inside the band), slope = rise / L; the fade's

@@ -180,6 +180,42 @@ TEST(ContactPatch, LineBedCarriesTheEdgesMoments) {
   }
 }
 
+TEST(ContactPatch, LiftedLineBedKeepsItsWeight) {
+  // The line bed's weight is a function of the tilts alone (its edge's slope and the
+  // rises' fade): an edge over the reference face but out of reach (p+ = 0 all along it)
+  // keeps it, with no overlap and no energy, so the energy k_n (wd U_bed + wl U_line +
+  // wc U_point) stays continuous as the edge lifts off. Before, its weight dropped to 0
+  // and the point rule took it: a bar rocking on a bar, undamped, gained 2.3e-9 J in one
+  // step where the edge lifted off while the point rule's overlap (7e-7 m, at a corner
+  // elsewhere) was 100 times the bed's.
+  using patch_detail::PVert;
+  const Vec3 o = Vec3::Zero(), eu = Vec3::UnitX(), ev = Vec3::UnitY(), e = Vec3::UnitZ();
+  const double reach = 2e-4, slope = 1.5e-3;
+  // An edge 27 mm long along u at v = 0, its low end 1 um out of reach, rising at `slope`;
+  // the face's other edge at its low end rises steeply (the face tilted 0.05 rad).
+  const PVert a{-0.0135, 0.0, reach + 1e-6}, b{0.0135, 0.0, reach + 1e-6 + 0.027 * slope};
+  const PVert other{-0.0135, 0.002, reach + 1e-6 + 0.002 * 0.05};
+  LineSums lifted;
+  line_add(a, b, -0.02, 0.02, -0.01, 0.01, true, reach, lifted);
+  ASSERT_GT(lifted.len, 0.0);
+  ASSERT_EQ(lifted.ip, 0.0);
+  const LinePart l = line_part(lifted, lifted.len, slope, a, b, other, o, eu, ev, e, reach, 1e-4, 1e-4);
+  EXPECT_NEAR(l.w, bed_weight(slope), 1e-12);  // the fade is 1: the other edge rises 33 times more
+  EXPECT_EQ(l.delta, 0.0);
+  EXPECT_EQ(l.energy, 0.0);
+  // Lowered by 2 um into reach: the same weight, and an overlap and energy from zero.
+  const PVert a2{a.u, a.v, a.g - 2e-6}, b2{b.u, b.v, b.g - 2e-6}, o2{other.u, other.v, other.g - 2e-6};
+  LineSums touching;
+  line_add(a2, b2, -0.02, 0.02, -0.01, 0.01, true, reach, touching);
+  const LinePart l2 = line_part(touching, touching.len, slope, a2, b2, o2, o, eu, ev, e, reach, 1e-4, 1e-4);
+  EXPECT_EQ(l2.w, l.w);
+  EXPECT_GT(l2.delta, 0.0);
+  // p = 1 um - slope s on the edge's first 1 um / slope: int p^2 ds = (1 um)^3 / (3 slope),
+  // over 2 l.
+  const double expected = 1e-18 / (3.0 * slope) / (2.0 * 0.027);
+  EXPECT_NEAR(l2.energy, expected, 1e-6 * expected);
+}
+
 // The line bed's energy per k_n, U = (1 / 2 l) int p+^2 ds along the lowest core edge
 // (l its length), computed here from the edge's two ends (p is affine along it).
 double line_energy(const EdgeOnFloor& e) {
