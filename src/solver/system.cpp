@@ -545,6 +545,12 @@ void System::generic_contacts(NarrowStats& st) {
       for (int f = 0; f < 6 && fb < 0; ++f)
         if (pb.face_plane[f] == plane_b) fb = f;
       if (fa < 0 || fb < 0) continue;
+      // Sharp boxes apart on a face axis in their planes (the cached separating axis,
+      // box_sat.hpp's numbering) keep their cores two crusts apart along it: their faces
+      // cannot overlap seen along the normal (the faces within 2e-3 rad of each other
+      // where a bed holds, so the projection moves them by less than 1e-6 m).
+      const int ax = cs.pair_axis[k0 + j];
+      if ((ax >= 0 && ax < 3 && ax != fa >> 1) || (ax >= 3 && ax < 6 && ax - 3 != fb >> 1)) continue;
       const Pose& xa = piece_pose_[piece_offset_[pc.a] + pc.pa];
       const Pose& xb = piece_pose_[piece_offset_[pc.b] + pc.pb];
       if ((xa.position - xb.position).squaredNorm() >= (pa.radius + pb.radius) * (pa.radius + pb.radius))
