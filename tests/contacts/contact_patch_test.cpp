@@ -444,8 +444,11 @@ TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
   // work done on the bars. Measured over its first 0.01 s (the landing and the first
   // rocks): at most 6.6e-12 J; with the pair's blend torque left out 1.3e-8 J (over 0.02 s
   // 2.8e-8 J; with the torque's sign flipped 7.4e-7 J). Bound 2e-10 J. Not longer: from
-  // 0.013 s on both bars rock edge to edge at up to 9 rad/s, the reference face switches
-  // sides (still open, docs/validation.md), and E - E0 wanders by up to 5e-9 J by 0.05 s.
+  // 0.013 s on both bars rock edge to edge at up to 9 rad/s and E - E0 wanders by up to
+  // 5e-9 J by 0.05 s, most of it the contacts' elastic energy, which E leaves out. With it
+  // added (probe etot.cpp, branch session13-probes) the total stays within -2.5e-10 to
+  // +2.6e-9 J over 0.06 s, its largest steps where the bars' long edges lie in register
+  // (this test lays them so; still open, docs/validation.md).
   omp_set_num_threads(1);
   System sys = elastic_arms_on_the_floor();
   sys.store.add(0, Vec3(0.02, 0.02, 0.0015 - 5.2e-9), Quat::Identity());
