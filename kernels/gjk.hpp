@@ -492,6 +492,9 @@ struct CrustContact {
   // per unit k_n [m^2] (contact_patch.hpp, apply_patch): the weights' gradients times the
   // parts' energies' differences; 0 elsewhere (its opposite acts on the reference core).
   Vec3 blend_torque = Vec3::Zero();
+  // The force on A of a box-box patch blending its two views (contact_patch.hpp,
+  // box_box_patch), per unit k_n [m^2], applied at the point; 0 elsewhere.
+  Vec3 blend_force = Vec3::Zero();
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap

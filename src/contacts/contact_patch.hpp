@@ -667,24 +667,24 @@ inline Vec3 bed_weight_gradient(const Vec3& e, const Vec3& n_inc, double s_faces
 // seed 3 of CrossSettling/PouredColumn after a change of rounding had a cross on two
 // corners, an arm end's edge on the floor sweeping the line band, rocking at 1.3e-4 m/s
 // for ever. The torques take w_face.
-inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
-                        double w_face, double wd, const Vec3& dwd, CrustContact& c) {
+inline double apply_patch(const PatchGeometry& g, const LinePart& line, double w_point,
+                          double w_face, double wd, const Vec3& dwd, CrustContact& c) {
   c.patch = true;
   c.w_bed = wd;
+  const double ub = 0.5 * g.ipp / g.area;
   if (wd == 1.0 && w_point == 1.0) {
     // The bed takes all (a face lying flat on a face: nearly every patch of a settled
     // packing): the weights below are exactly 1 and 0 (and wd's gradient 0).
     c.point = g.point;
     c.delta = g.mean_p;
     c.moments = g.moments;
-    return;
+    return ub;
   }
   const double wl = (w_point - wd) * line.w, wc = 1.0 - wd - wl;
   const double fb = wd * g.mean_p, fl = wl * line.delta, fc = wc * c.delta;
   const double delta = fb + fl + fc;
+  const double uc = 0.5 * c.delta * c.delta;
   if (delta > 0.0) {
-    const double uc = 0.5 * c.delta * c.delta;
-    const double ub = 0.5 * g.ipp / g.area;
     c.blend_torque = -(((ub - uc) - line.w * (line.energy - uc)) * dwd +
                        ((w_point - wd) * (line.energy - uc)) * line.grad_w);
     c.point = (fb * g.point + fl * line.point + fc * c.point) / delta;
@@ -702,6 +702,7 @@ inline void apply_patch(const PatchGeometry& g, const LinePart& line, double w_p
   ml.scale(wl);
   c.moments = PatchMoments{m.xx + mp.xx + ml.xx, m.xy + mp.xy + ml.xy, m.xz + mp.xz + ml.xz,
                            m.yy + mp.yy + ml.yy, m.yz + mp.yz + ml.yz, m.zz + mp.zz + ml.zz};
+  return wd * ub + wl * line.energy + wc * uc;
 }
 
 // A split face whose strips hold no patch while the whole face would: the contact is
@@ -820,23 +821,22 @@ inline int reference_rects(const Vec3& h, int u, int v, const FaceSplit* fs, con
   return 2;
 }
 
-// Two box cores in contact c (GJK's: normal from B to A, overlap, point): the patch of
-// the face best aligned with the normal (A's face facing -n or B's face facing n).
-inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
-                          double rb, CrustContact& c, const FaceSplit* split_a = nullptr,
-                          const FaceSplit* split_b = nullptr) {
+// One view of the box-box patch of cores in contact c (GJK's: normal from B to A,
+// overlap, point): the reference face is B's face facing +n (ref_b) or A's facing -n, on
+// axis k of that box's frame, d = R^T n in that frame. Writes the patch into c and returns
+// its elastic energy per unit k_n (apply_patch; the point rule's where the faces are not
+// aligned or the patch is empty).
+inline double box_box_patch_view(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb,
+                                 const Pose& xb, double rb, CrustContact& c, const FaceSplit* split_a,
+                                 const FaceSplit* split_b, bool ref_b, const Vec3& d, int k) {
   c.patch = true;
-  const Vec3& n = c.normal;
-  const Vec3 da = xa.rotation.transpose() * n, db = xb.rotation.transpose() * n;
-  const int ka = patch_detail::largest_abs(da), kb = patch_detail::largest_abs(db);
-  const bool ref_b = std::abs(db[kb]) >= std::abs(da[ka]);
-  const double align = ref_b ? std::abs(db[kb]) : std::abs(da[ka]);
-  if (!(align > kPatchCosNone)) return;
+  const double point_energy = 0.5 * c.delta * c.delta;
+  const double align = std::abs(d[k]);
+  if (!(align > kPatchCosNone)) return point_energy;
   // Reference face: B's face facing +n, or A's face facing -n; e points to the other core.
   const Vec3& h = ref_b ? hb : ha;
   const Pose& x = ref_b ? xb : xa;
-  const int k = ref_b ? kb : ka;
-  const double s = (ref_b ? db[k] : -da[k]) >= 0.0 ? 1.0 : -1.0;
+  const double s = (ref_b ? d[k] : -d[k]) >= 0.0 ? 1.0 : -1.0;
   const Vec3 e = s * x.rotation.col(k);
   const int u = (k + 1) % 3, v = (k + 2) % 3;
   const Vec3 o = x.position + (s * h[k]) * x.rotation.col(k);
@@ -874,7 +874,7 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   // point contact stays, unless the plane's bed covers it (system.cpp).
   if (!face_patch_finish(sums, o, eu, ev, e, reach, ref_b ? rb : ra, ref_b ? ra : rb, g, need_area,
                          need_p))
-    return;
+    return point_energy;
   // The line bed of the incident face's deepest edge, where the bed does not take all.
   LinePart line;
   if (w_face - wd > 0.0) {
@@ -883,11 +883,128 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
                              inc.whole, wlo, wup, split, reach, ref_b ? rb : ra, ref_b ? ra : rb);
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.outward, s_faces, w_face);
-  apply_patch(g, line, w_face, w_face, wd, dwd, c);
+  const double energy = apply_patch(g, line, w_face, w_face, wd, dwd, c);
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
   c.bed_moments.scale(wd);
+  return energy;
+}
+
+// Where the two views' gaps tie within this fraction of the reach r_a + r_b, the patch
+// blends both views (box_box_patch).
+inline constexpr double kRefTieBand = 0.01;
+
+// The blend of box_box_patch's two views (the gaps' difference xg in (-1, 1), in units of
+// `band`); out of line: rare, and it holds two more copies of the view.
+[[gnu::noinline]] inline void box_box_patch_blend(
+    const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb, double rb,
+    CrustContact& c, const FaceSplit* split_a, const FaceSplit* split_b, const Vec3& da, int ka,
+    const Vec3& db, int kb, double xg, double band, const Vec3& sna, const Vec3& snb,
+    const Vec3& va, const Vec3& vb) {
+  CrustContact pa = c, pb = c;
+  const double ea = box_box_patch_view(ha, xa, ra, hb, xb, rb, pa, split_a, split_b, false, da, ka);
+  const double eb = box_box_patch_view(ha, xa, ra, hb, xb, rb, pb, split_a, split_b, true, db, kb);
+  const double sig = smoothstep01(0.5 + 0.5 * xg);  // A's view's weight
+  const double dsig = 0.5 * smoothstep01_slope(0.5 + 0.5 * xg) / band;  // per m of gap_a - gap_b
+  const double fa = sig * pa.delta, fb = (1.0 - sig) * pb.delta;
+  c.patch = true;
+  c.delta = fa + fb;
+  c.point = c.delta > 0.0 ? Vec3((fa * pa.point + fb * pb.point) / c.delta)
+                          : Vec3(sig * pa.point + (1.0 - sig) * pb.point);
+  auto mix = [sig](const PatchMoments& a, const PatchMoments& b) {
+    const double r = 1.0 - sig;
+    return PatchMoments{sig * a.xx + r * b.xx, sig * a.xy + r * b.xy, sig * a.xz + r * b.xz,
+                        sig * a.yy + r * b.yy, sig * a.yz + r * b.yz, sig * a.zz + r * b.zz};
+  };
+  c.moments = mix(pa.moments, pb.moments);
+  c.bed_moments = mix(pa.bed_moments, pb.bed_moments);
+  c.w_bed = sig * pa.w_bed + (1.0 - sig) * pb.w_bed;
+  // The bed's part of delta (w_bed bed_ip / bed_area, for the plane's one bed) blended.
+  const double bed_part = (pa.bed_area > 0.0 ? sig * pa.w_bed * pa.bed_ip / pa.bed_area : 0.0) +
+                          (pb.bed_area > 0.0 ? (1.0 - sig) * pb.w_bed * pb.bed_ip / pb.bed_area : 0.0);
+  c.bed_area = sig * pa.bed_area + (1.0 - sig) * pb.bed_area;
+  c.bed_ip = c.w_bed > 0.0 ? bed_part * c.bed_area / c.w_bed : 0.0;
+  const CrustContact& major = sig >= 0.5 ? pa : pb;
+  c.face_a = major.face_a;
+  c.face_b = major.face_b;
+  c.ref_b = major.ref_b;
+  // Couples on A per unit k_n: each view's blend torque acts on its incident core (B for
+  // A's view), and the weight's gradient. With xg = (gap_a - gap_b) / band:
+  // d gap_a / d x_A = -N'_a, d gap_b / d x_A = N'_b; about A's centre,
+  // d gap_a / d phi_A = N'_a x (v_B - x_A), d gap_b / d phi_A = (v_A - x_A) x N'_b; B's
+  // follow (the gaps do not change under a motion of both).
+  const double coef = -(ea - eb) * dsig;  // -dE / d (gap_a - gap_b)
+  const Vec3 force = coef * (-sna - snb);
+  const Vec3 torque = coef * (sna.cross(vb - xa.position) - (va - xa.position).cross(snb));
+  c.blend_force = force;
+  // apply() adds the force at the contact point; the rest of A's torque as a couple.
+  const Vec3 tau = sig * (pa.ref_b ? pa.blend_torque : Vec3(-pa.blend_torque)) +
+                   (1.0 - sig) * (pb.ref_b ? pb.blend_torque : Vec3(-pb.blend_torque)) + torque -
+                   (c.point - xa.position).cross(force);
+  c.blend_torque = c.ref_b ? tau : Vec3(-tau);
+}
+
+// Two box cores in contact c (GJK's: normal from B to A, overlap, point): the patch of
+// the face best aligned with the normal, of A (facing -n) or of B (facing +n), the
+// reference.
+// Which of the two: where both views' beds take all (faces within 1e-3 rad, the views
+// the same to that tilt), the face better aligned with the normal. Elsewhere the one whose
+// axis separates the boxes' projections more (the separating-axis gap; where GJK's
+// closest features are a corner over a face, that face, as by the alignment).
+// Where the bed does not take all, the two views differ (the line bed and the point rule
+// of one box's edges and corners, or of the other's), and a reference switching sides
+// made the elastic energy jump (measured: around loops of a bar's tilt over a bar,
+// nearly parallel, the elastic force did net work of 0.3 to 5 % of its gross work;
+// ContactPatch.ReferenceSwitchDoesNoWorkAroundALoop). So there,
+// where the gaps tie within kRefTieBand of the reach, the contact is both views blended
+// by energies, E = sigma E_A + (1 - sigma) E_B, sigma a smoothstep of the gaps'
+// difference: overlap, point and moments blended (both views push along GJK's normal),
+// and the weight's gradient, -(E_A - E_B) grad sigma, a force and a torque
+// (c.blend_force, c.blend_torque).
+inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
+                          double rb, CrustContact& c, const FaceSplit* split_a = nullptr,
+                          const FaceSplit* split_b = nullptr) {
+  c.patch = true;
+  const Vec3& n = c.normal;
+  const Vec3 da = xa.rotation.transpose() * n, db = xb.rotation.transpose() * n;
+  const int ka = patch_detail::largest_abs(da), kb = patch_detail::largest_abs(db);
+  const double align_a = std::abs(da[ka]), align_b = std::abs(db[kb]);
+  if (!(std::max(align_a, align_b) > kPatchCosNone)) return;
+  const Vec3 na = xa.rotation.col(ka), nb = xb.rotation.col(kb);
+  // The faces within kBedSinFull of each other: |cos| >= sqrt(1 - kBedSinFull^2).
+  constexpr double kBedCosFull = 0.99999949999987500;
+  bool ref_b;
+  if (align_a >= kPatchCosFull && align_b >= kPatchCosFull && std::abs(na.dot(nb)) >= kBedCosFull) {
+    // Both views' beds take all (nearly every patch of a packing): the views agree to the
+    // faces' tilt (below 1e-3 rad), and the face better aligned with the normal is taken.
+    ref_b = align_b >= align_a;
+  } else {
+    // The separating-axis gaps on the two faces' axes: |t . N| - h_N - sum_j |N . E_j| h_j
+    // (E_j the other box's axes), that is the other box's deepest corner's height above
+    // the face's plane, N' . (v - x) - h_N with N' = sign(t . N) N.
+    const Vec3 t = xb.position - xa.position;
+    const double ta = na.dot(t), tb = -nb.dot(t);
+    const Vec3 sna = (ta >= 0.0 ? 1.0 : -1.0) * na, snb = (tb >= 0.0 ? 1.0 : -1.0) * nb;
+    Vec3 vb = xb.position, va = xa.position;  // the deepest corners
+    for (int j = 0; j < 3; ++j) {
+      const Vec3 bj = xb.rotation.col(j), aj = xa.rotation.col(j);
+      vb -= (sna.dot(bj) > 0.0 ? hb[j] : -hb[j]) * bj;
+      va -= (snb.dot(aj) > 0.0 ? ha[j] : -ha[j]) * aj;
+    }
+    const double gap_a = sna.dot(vb - xa.position) - ha[ka];
+    const double gap_b = snb.dot(va - xb.position) - hb[kb];
+    const double band = kRefTieBand * (ra + rb);
+    const double xg = (gap_a - gap_b) / band;
+    if (std::abs(xg) < 1.0) {
+      box_box_patch_blend(ha, xa, ra, hb, xb, rb, c, split_a, split_b, da, ka, db, kb, xg, band, sna,
+                          snb, va, vb);
+      return;
+    }
+    ref_b = !(xg > 0.0);
+  }
+  box_box_patch_view(ha, xa, ra, hb, xb, rb, c, split_a, split_b, ref_b, ref_b ? db : da,
+                     ref_b ? kb : ka);
 }
 
 // The overlap area of face `fb` of box core B (the reference, its plane) and face `fa` of
@@ -942,6 +1059,7 @@ inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceS
 inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& q, const Vec3& nrm,
                             CrustContact& c, const FaceSplit* split = nullptr) {
   c.patch = true;
+  c.ref_b = 1;  // the plane is the reference: the blend torque acts on the box
   // Any in-plane orthonormal pair: the result does not depend on it. The origin is the
   // box centre's foot on the plane, so the moments are taken near the patch.
   const Vec3 t = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();

@@ -508,10 +508,12 @@ void System::generic_contacts(NarrowStats& st) {
       // carries nothing there; and nothing at all on a buried feature.
       c.delta *= keep * (1.0 - wd);
       c.blend_torque *= keep * (1.0 - wd);
+      c.blend_force *= keep * (1.0 - wd);
       c.w_bed = wd;
     } else {
       const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
       c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
+      c.blend_force *= keep;
       c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
       const double fa = c.bed_area / area;
       const PatchMoments& bm = c.bed_moments;
@@ -621,6 +623,7 @@ void System::generic_contacts(NarrowStats& st) {
       held[i] = 1.0 - w;
       c.delta *= held[i];
       c.blend_torque *= held[i];
+      c.blend_force *= held[i];
       if (!(c.delta > 0.0)) {
         c.status = ContactStatus::Separated;
         done[i] = true;
@@ -700,6 +703,7 @@ void System::generic_contacts(NarrowStats& st) {
     // at 1.5e-3 rad/s): in the law (PatchTwist, kernels/contact_law.hpp). A point
     // contact has T = 0: the paper's law alone.
     PatchTwist tw;
+    Vec3 f_blend = Vec3::Zero();
     if (c.patch) {
       tw.rho2 = c.moments.trace();
       tw.wn = w_rel.dot(c.normal);
@@ -728,11 +732,12 @@ void System::generic_contacts(NarrowStats& st) {
       // The patch's blend of bed, line bed and point rule: the torque of its weights'
       // gradients (contact_patch.hpp, apply_patch), on the incident core (the particle of
       // a wall contact; A where the reference face is B's), its opposite on the other.
-      if (c.w_bed < 1.0) torque += (wall || c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
+      if (c.w_bed < 1.0) {
+        torque += (c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
+        f_blend = coef.kn * c.blend_force;
+      }
     }
-    // A duplicate's share (merge weights above): the history evolves unscaled, the
-    // outputs carry the share.
-    const Vec3 f = share * fo.force;
+    const Vec3 f = share * (fo.force + f_blend);
     torque *= share;
     out.f = f;
     out.ta = la.cross(f) + torque;

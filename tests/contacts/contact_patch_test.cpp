@@ -386,6 +386,70 @@ TEST(ContactPatch, BlendedBedsDoNoWorkAroundALoop) {
     }
 }
 
+// The elastic work on bar B lying over bar A (A fixed at the origin) around a loop of B's
+// poses: B turned by `cross` about z, its bottom tilted by `tilt` toward the direction phi,
+// phi going once around, its centre `shift` along x and as high as puts its lowest core
+// corner `sink` into the reach of A's top. By the midpoint rule in n steps.
+LoopWork tilt_loop_work(double cross, double tilt, double sink, double shift, int n) {
+  const Pose xa{Vec3::Zero(), Mat3::Identity()};
+  const Vec3 h = kArm.shape.core_half_extents;
+  const double reach = 2.0 * kArm.shape.crust;
+  auto pose = [&](double phi) {
+    const Mat3 r = (Eigen::AngleAxisd(tilt, Vec3(std::cos(phi), std::sin(phi), 0.0)) *
+                    Eigen::AngleAxisd(cross, Vec3::UnitZ())).toRotationMatrix();
+    double low = 1e300;
+    for (int k = 0; k < 8; ++k)
+      low = std::min(low, (r * Vec3(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(),
+                                    k & 4 ? h.z() : -h.z())).z());
+    return Pose{Vec3(shift, 0.0, h.z() + reach - sink - low), r};
+  };
+  LoopWork w;
+  const double ds = 2.0 * 3.14159265358979323846 / n;
+  for (int i = 0; i < n; ++i) {
+    const Pose x0 = pose(i * ds), x1 = pose((i + 1) * ds), xm = pose((i + 0.5) * ds);
+    std::int8_t axis = -1;
+    std::uint32_t simplex = 0;
+    NarrowStats st;
+    const CrustContact c = piece_contact(kArm, xa, kArm, xm, axis, simplex, st);
+    if (c.status != ContactStatus::Contact) continue;
+    // Per unit k_n: the force on A, at the point, and A's couple (system.cpp, apply).
+    const Vec3 fa = c.delta * c.normal + c.blend_force;
+    const Vec3 couple_a = (c.ref_b ? 1.0 : -1.0) * c.blend_torque;
+    const Vec3 f = -fa, t = -(c.point - xm.position).cross(fa) - couple_a;
+    const Eigen::AngleAxisd d(x1.rotation * x0.rotation.transpose());
+    const double dw = f.dot(x1.position - x0.position) + t.dot(d.angle() * d.axis());
+    w.net += dw;
+    w.gross += std::abs(dw);
+  }
+  return w;
+}
+
+TEST(ContactPatch, ReferenceSwitchDoesNoWorkAroundALoop) {
+  // Where the bed does not take all, the box-box patch seen from A's face and seen from
+  // B's differ (the line bed and the point rule of the other box's edges and corners), so
+  // a reference switching sides at one pose made the elastic energy jump there. Now both
+  // views are blended where their separating-axis gaps tie (box_box_patch). Loops: a bar
+  // over a bar nearly parallel (turned 0.02 to 0.1 rad), shifted 0.5 to 6 mm along it,
+  // tilted 1.2e-3 to 1.8e-3 rad (in the bed's band) toward a direction that turns once
+  // around, so that the reference switches four times. Measured, net over gross work,
+  // with one view at a time: 2.8e-3 to 5.5e-2 (the same at 4000 and 16000 steps); blended:
+  // 1.0e-5 to 1.1e-4 at 16000 steps (7.3e-4 at most at 4000: the midpoint rule over the
+  // blend's kinks). Tolerance 5e-4.
+  struct Loop {
+    double cross, tilt, sink, shift;
+  };
+  const Loop loops[] = {{0.05, 1.2e-3, 2e-6, 1e-3}, {0.05, 1.5e-3, 2e-6, 1e-3}, {0.1, 1.2e-3, 2e-6, 2e-3},
+                        {0.02, 1.5e-3, 1e-6, 3e-3}, {0.05, 1.8e-3, 3e-6, 0.5e-3},
+                        {0.1, 1.5e-3, 5e-6, 4e-3}, {0.03, 1.3e-3, 2e-6, 6e-3}};
+  for (const Loop& l : loops) {
+    const LoopWork w = tilt_loop_work(l.cross, l.tilt, l.sink, l.shift, 16000);
+    std::printf("turned %.2f, tilted %.1e, shifted %.1e: net work %.3e, gross %.3e (per unit k_n, "
+                "m^2), ratio %.2e\n", l.cross, l.tilt, l.shift, w.net, w.gross, w.net / w.gross);
+    EXPECT_GT(w.gross, 0.0);
+    EXPECT_LT(std::abs(w.net), 5e-4 * w.gross) << "turned " << l.cross << ", tilted " << l.tilt;
+  }
+}
+
 // Total energy of the bodies: kinetic (both parts) and gravitational.
 double energy(const System& s) {
   double e = 0.0;
@@ -442,7 +506,8 @@ TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
   // its edges' slopes within 1e-3 to 2e-3 rad). Without damping or friction its rocking
   // (the tilt's 8e-9 J) is not pumped: E - E0 (kinetic and gravitational) rises only by
   // work done on the bars. Measured over its first 0.01 s (the landing and the first
-  // rocks): at most 6.6e-12 J; with the pair's blend torque left out 1.3e-8 J (over 0.02 s
+  // rocks): at most 1.1e-10 J (6.6e-12 J before the reference's two views were blended,
+  // box_box_patch); with the pair's blend torque left out 1.3e-8 J (over 0.02 s
   // 2.8e-8 J; with the torque's sign flipped 7.4e-7 J). Bound 2e-10 J. Not longer: from
   // 0.013 s on both bars rock edge to edge at up to 9 rad/s and E - E0 wanders by up to
   // 5e-9 J by 0.05 s, most of it the contacts' elastic energy, which E leaves out. With it
