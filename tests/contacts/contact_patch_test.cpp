@@ -298,6 +298,33 @@ TEST(ContactPatch, LineBedBlendIntoThePointRuleDerivesFromItsEnergy) {
 struct LoopWork {
   double net = 0.0, gross = 0.0;
 };
+
+// The elastic load on A of contact c, per unit k_n: the force delta n plus the blend's
+// force, at the point, and the torque about x_a with A's couple of the blend (its torque
+// acts on the incident core; system.cpp, apply).
+void elastic_load_on_a(const CrustContact& c, const Vec3& x_a, Vec3& f, Vec3& t) {
+  f = c.delta * c.normal + c.blend_force;
+  t = (c.point - x_a).cross(f) + (c.ref_b ? 1.0 : -1.0) * c.blend_torque;
+}
+
+// The work of load(pose) -> (force, torque about the body's centre) on a body moved once
+// around pose(s), s from 0 to 2 pi, by the midpoint rule in n steps.
+template <class PoseAt, class Load>
+LoopWork work_around(PoseAt pose, Load load, int n) {
+  LoopWork w;
+  const double ds = 2.0 * 3.14159265358979323846 / n;
+  for (int i = 0; i < n; ++i) {
+    const Pose x0 = pose(i * ds), x1 = pose((i + 1) * ds), xm = pose((i + 0.5) * ds);
+    Vec3 f, t;
+    load(xm, f, t);
+    const Eigen::AngleAxisd d(x1.rotation * x0.rotation.transpose());
+    const double dw = f.dot(x1.position - x0.position) + t.dot(d.angle() * d.axis());
+    w.net += dw;
+    w.gross += std::abs(dw);
+  }
+  return w;
+}
+
 LoopWork loop_work(bool plate, double roll0, double c1, double a1, double c2, double a2) {
   const Vec3 h = kArm.shape.core_half_extents;
   const double p_end = 1e-6, r = kArm.shape.crust;
@@ -314,37 +341,21 @@ LoopWork loop_work(bool plate, double roll0, double c1, double a1, double c2, do
     }
     return Pose{Vec3(0.01, 0.02, r - p_end - low), rot};
   };
-  // Force and torque about the arm's centre, per unit k_n.
   auto load = [&](const Pose& x, Vec3& f, Vec3& t) {
     NarrowStats st;
     CrustContact c;
-    double bt_sign = 1.0;
     if (plate) {
       std::int8_t axis = -1;
       std::uint32_t simplex = 0;
       c = piece_contact(kArm, x, slab, xs, axis, simplex, st);
-      bt_sign = c.ref_b ? 1.0 : -1.0;  // blend_torque is on the incident core
     } else {
       const ConvexPiece wall_plate = make_box(Vec3(0, 1, 1), 0.0);
       c = wall_contact(kArm, x, floor_wall(), wall_plate, Pose{}, st);
     }
     EXPECT_EQ(c.status, ContactStatus::Contact);
-    f = c.delta * c.normal;
-    t = (c.point - x.position).cross(f) + bt_sign * c.blend_torque;
+    elastic_load_on_a(c, x.position, f, t);
   };
-  LoopWork w;
-  const int n = 4000;
-  const double ds = 2.0 * 3.14159265358979323846 / n;
-  for (int i = 0; i < n; ++i) {
-    const Pose x0 = pose(i * ds), x1 = pose((i + 1) * ds), xm = pose((i + 0.5) * ds);
-    Vec3 f, t;
-    load(xm, f, t);
-    const Eigen::AngleAxisd d(x1.rotation * x0.rotation.transpose());
-    const double dw = f.dot(x1.position - x0.position) + t.dot(d.angle() * d.axis());
-    w.net += dw;
-    w.gross += std::abs(dw);
-  }
-  return w;
+  return work_around(pose, load, 4000);
 }
 
 TEST(ContactPatch, BlendedBedsDoNoWorkAroundALoop) {
@@ -386,12 +397,12 @@ TEST(ContactPatch, BlendedBedsDoNoWorkAroundALoop) {
     }
 }
 
-// The elastic work on bar B lying over bar A (A fixed at the origin) around a loop of B's
-// poses: B turned by `cross` about z, its bottom tilted by `tilt` toward the direction phi,
+// The elastic work on a bar lying over a fixed bar (at the origin) around a loop of its
+// poses: turned by `cross` about z, its bottom tilted by `tilt` toward the direction phi,
 // phi going once around, its centre `shift` along x and as high as puts its lowest core
-// corner `sink` into the reach of A's top. By the midpoint rule in n steps.
+// corner `sink` into the reach of the fixed bar's top. By the midpoint rule in n steps.
 LoopWork tilt_loop_work(double cross, double tilt, double sink, double shift, int n) {
-  const Pose xa{Vec3::Zero(), Mat3::Identity()};
+  const Pose fixed{Vec3::Zero(), Mat3::Identity()};
   const Vec3 h = kArm.shape.core_half_extents;
   const double reach = 2.0 * kArm.shape.crust;
   auto pose = [&](double phi) {
@@ -403,25 +414,15 @@ LoopWork tilt_loop_work(double cross, double tilt, double sink, double shift, in
                                     k & 4 ? h.z() : -h.z())).z());
     return Pose{Vec3(shift, 0.0, h.z() + reach - sink - low), r};
   };
-  LoopWork w;
-  const double ds = 2.0 * 3.14159265358979323846 / n;
-  for (int i = 0; i < n; ++i) {
-    const Pose x0 = pose(i * ds), x1 = pose((i + 1) * ds), xm = pose((i + 0.5) * ds);
+  auto load = [&](const Pose& x, Vec3& f, Vec3& t) {
     std::int8_t axis = -1;
     std::uint32_t simplex = 0;
     NarrowStats st;
-    const CrustContact c = piece_contact(kArm, xa, kArm, xm, axis, simplex, st);
-    if (c.status != ContactStatus::Contact) continue;
-    // Per unit k_n: the force on A, at the point, and A's couple (system.cpp, apply).
-    const Vec3 fa = c.delta * c.normal + c.blend_force;
-    const Vec3 couple_a = (c.ref_b ? 1.0 : -1.0) * c.blend_torque;
-    const Vec3 f = -fa, t = -(c.point - xm.position).cross(fa) - couple_a;
-    const Eigen::AngleAxisd d(x1.rotation * x0.rotation.transpose());
-    const double dw = f.dot(x1.position - x0.position) + t.dot(d.angle() * d.axis());
-    w.net += dw;
-    w.gross += std::abs(dw);
-  }
-  return w;
+    const CrustContact c = piece_contact(kArm, x, kArm, fixed, axis, simplex, st);
+    f = t = Vec3::Zero();
+    if (c.status == ContactStatus::Contact) elastic_load_on_a(c, x.position, f, t);
+  };
+  return work_around(pose, load, n);
 }
 
 TEST(ContactPatch, ReferenceSwitchDoesNoWorkAroundALoop) {
