@@ -737,6 +737,8 @@ void System::generic_contacts(NarrowStats& st) {
         f_blend = coef.kn * c.blend_force;
       }
     }
+    // A duplicate's share (merge weights above): the history evolves unscaled, the
+    // outputs carry the share.
     const Vec3 f = share * (fo.force + f_blend);
     torque *= share;
     out.f = f;
