@@ -378,6 +378,20 @@ void System::compute_forces_impl(bool kick) {
   ContactSet& cs = contacts;
 
   NarrowStats stats_total;
+  // group_split's arrays, sized here (not in the region), and whether it splits anew: after
+  // a rebuild, a change of thread count, or kSplitSteps evaluations.
+  constexpr std::uint64_t kSplitSteps = 16;
+  const std::size_t max_threads = static_cast<std::size_t>(omp_get_max_threads());
+  split_fresh_ = split_rebuild_ != rebuild_count || split_starts_.size() != max_threads + 1 ||
+                 step_count - split_step_ >= kSplitSteps;
+  if (split_fresh_) {
+    group_cost_.resize(cs.group_start.empty() ? 1 : cs.group_start.size());
+    group_cost_[0] = 0;
+    cost_part_.assign(max_threads + 1, 0);
+    split_starts_.resize(max_threads + 1);
+    split_rebuild_ = rebuild_count;
+    split_step_ = step_count;
+  }
 #pragma omp parallel if (n >= kMinParallelBodies)
   {
     NarrowStats st;
@@ -403,6 +417,56 @@ void System::compute_forces_impl(bool kick) {
   narrow_stats += stats_total;
 }
 
+// This thread's range of the force loop's groups (inside the parallel region; every thread
+// calls it): the ranges split the groups in order into equal shares of their cost, a
+// group's cost kGroupCost + kRowCost per row + kTouchCost per row that touched at the
+// last force evaluation (pair_active). group_cost_ holds the prefix sums: each thread
+// sums its static share of the groups, then the shares' offsets are added.
+// The split is kept for kSplitSteps force evaluations (split_fresh_, decided before the
+// region), and made again after a rebuild.
+std::pair<std::size_t, std::size_t> System::group_split() {
+  constexpr std::uint64_t kGroupCost = 2, kRowCost = 1, kTouchCost = 40;
+  const ContactSet& cs = contacts;
+  const std::size_t ng = cs.group_start.empty() ? 0 : cs.group_start.size() - 1;
+  const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
+  if (nth == 1) return {0, ng};
+  const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+  std::size_t* starts = split_starts_.data();  // nth + 1 (sized before the region)
+  if (!split_fresh_) return {starts[tid], starts[tid + 1]};
+  // (Sized by the caller before the region: ng + 1 and nth + 1, element 0 zero.)
+  std::uint64_t* prefix = group_cost_.data();
+  std::uint64_t* part = cost_part_.data();
+  const std::size_t c0 = ng * tid / nth, c1 = ng * (tid + 1) / nth;
+  std::uint64_t sum = 0;
+  for (std::size_t g = c0; g < c1; ++g) {
+    const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
+    std::uint64_t touching = 0;
+    for (std::uint32_t k = k0; k < k1; ++k) touching += cs.pair_active[k];
+    sum += kGroupCost + kRowCost * (k1 - k0) + kTouchCost * touching;
+    prefix[g + 1] = sum;
+  }
+  part[tid + 1] = sum;
+#pragma omp barrier
+  std::uint64_t offset = 0, total = 0;
+  for (std::size_t t = 0; t < nth; ++t) {
+    if (t < tid) offset += part[t + 1];
+    total += part[t + 1];
+  }
+  for (std::size_t g = c0; g < c1; ++g) prefix[g + 1] += offset;
+#pragma omp barrier
+  // The first group whose start reaches thread t's share.
+  auto start = [&](std::size_t t) -> std::size_t {
+    if (t == 0) return 0;
+    if (t == nth) return ng;
+    const std::uint64_t target = total / nth * t + total % nth * t / nth;
+    return static_cast<std::size_t>(std::lower_bound(prefix, prefix + ng + 1, target) - prefix);
+  };
+  // (Each bound written by one thread; read again only in a later region.)
+  if (tid == 0) starts[0] = 0;
+  starts[tid + 1] = start(tid + 1);
+  return {start(tid), starts[tid + 1]};
+}
+
 // Contacts of particles glued from pieces: per particle pair (group), every piece
 // pair through the narrow-phase hierarchy, then the merge of duplicates, then the law.
 // Runs inside the parallel region of compute_forces_impl.
@@ -415,7 +479,6 @@ void System::generic_contacts(NarrowStats& st) {
   const Vec3* w = store.w.data();
   const std::uint16_t* type = store.type.data();
   ContactSet& cs = contacts;
-  const std::size_t ng = cs.group_start.empty() ? 0 : cs.group_start.size() - 1;
 
   // Two contacts of one particle pair are one physical contact when one body's side
   // is the same piece, the normals agree and both contact points lie in the region
@@ -765,15 +828,19 @@ void System::generic_contacts(NarrowStats& st) {
     else return cs.piece_hist.data();
   }();
 
-  // Static, not dynamic: each thread then writes one contiguous range of rows (flags,
-  // slots, history) and reads the piece poses its own pose loop above wrote; the
-  // gather below reads the same ranges. With schedule(dynamic, 64) the threads' chunks
-  // interleaved and shared cache lines at every chunk boundary (measured, dense 10^4
-  // crosses: 2 threads 1668-1688 -> 1359-1384 ns per particle-step, 1 thread
-  // 2727-2736 -> 2539-2545 ns). A settled packing's groups cost alike along the
-  // cell order, so the static split stays balanced.
-#pragma omp for schedule(static) nowait
-  for (std::size_t g = 0; g < ng; ++g) {
+  // Each thread takes one contiguous range of groups, so it writes one contiguous range
+  // of rows (flags, slots, history); the gather below reads the same ranges. With
+  // schedule(dynamic, 64) the threads' chunks interleaved and shared cache lines at every
+  // chunk boundary (measured, dense 10^4 crosses: 2 threads 1668-1688 -> 1359-1384 ns per
+  // particle-step, 1 thread 2727-2736 -> 2539-2545 ns). The ranges hold equal shares of
+  // the groups' cost, not of their count (group_split: a touching row costs the face
+  // test, the patch and the law, ~40 times a row culled by its bounding spheres or its
+  // cached axis). Measured, 2 threads: building BM_CrossStep's 3000-cross pour, this loop
+  // took 45.1 and 28.5 s on the two threads with equal counts, 41.1 and 37.8 s with equal
+  // costs; BM_CrossStep/3000/2 861 -> 800 ns per particle-step (minima of 12). Which
+  // thread computes a group changes no result.
+  const auto [g_begin, g_end] = group_split();
+  for (std::size_t g = g_begin; g < g_end; ++g) {
     const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
     const ParticleType& ta = types[type[a]];

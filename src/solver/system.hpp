@@ -123,6 +123,13 @@ class System {
   std::vector<double> pp_reff_;           // reduced radius R_ij of (A5) per piece-type pair
   std::vector<double> radius_;            // bounding radius per storage index
   std::vector<std::uint32_t> perm_;
+  // The force loop's split of the groups over the threads (group_split): the prefix sums
+  // of the groups' cost, and each thread's share's sum.
+  std::vector<std::uint64_t> group_cost_, cost_part_;
+  std::vector<std::size_t> split_starts_;  // each thread's first group, and ng
+  std::uint64_t split_rebuild_ = ~0ull, split_step_ = 0;
+  bool split_fresh_ = true;
+  std::pair<std::size_t, std::size_t> group_split();
   std::vector<IndexPair> candidates_;  // the lean layout's, during a rebuild (the others stream them)
   ContactSet::Carry carry_;            // only during a rebuild
   CellGrid grid_;

@@ -131,6 +131,9 @@ TEST(Determinism, CrossesSameBitsForThreadsAndStorageOrder) {
   const StateById one = run_steps(start, 1, 1500);
   const StateById two = run_steps(start, 2, 1500);
   EXPECT_EQ(bit_differences(one, two), 0u);
+  // Three threads: the force loop's split of the groups by their cost (System::group_split,
+  // made again every 16 steps and after each rebuild) with shares that do not divide.
+  EXPECT_EQ(bit_differences(one, run_steps(start, 3, 1500)), 0u);
 
   EXPECT_EQ(bit_differences(one, run_steps(shuffled_copy(start, 5), 1, 1500)), 0u);
   EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
