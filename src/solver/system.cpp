@@ -432,7 +432,9 @@ std::pair<std::size_t, std::size_t> System::group_split() {
   if (nth == 1) return {0, ng};
   const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
   std::size_t* starts = split_starts_.data();  // nth + 1 (sized before the region)
-  if (!split_fresh_) return {starts[tid], starts[tid + 1]};
+  // A kept split is one made for this many threads (a team may be smaller than the
+  // largest, with OMP_DYNAMIC); every thread of the team decides alike.
+  if (!split_fresh_ && split_threads_ == nth) return {starts[tid], starts[tid + 1]};
   // (Sized by the caller before the region: ng + 1 and nth + 1, element 0 zero.)
   std::uint64_t* prefix = group_cost_.data();
   std::uint64_t* part = cost_part_.data();
@@ -462,7 +464,10 @@ std::pair<std::size_t, std::size_t> System::group_split() {
     return static_cast<std::size_t>(std::lower_bound(prefix, prefix + ng + 1, target) - prefix);
   };
   // (Each bound written by one thread; read again only in a later region.)
-  if (tid == 0) starts[0] = 0;
+  if (tid == 0) {
+    starts[0] = 0;
+    split_threads_ = nth;
+  }
   starts[tid + 1] = start(tid + 1);
   return {start(tid), starts[tid + 1]};
 }

@@ -128,6 +128,7 @@ class System {
   std::vector<std::uint64_t> group_cost_, cost_part_;
   std::vector<std::size_t> split_starts_;  // each thread's first group, and ng
   std::uint64_t split_rebuild_ = ~0ull, split_step_ = 0;
+  std::size_t split_threads_ = 0;  // the team the kept split was made for
   bool split_fresh_ = true;
   std::pair<std::size_t, std::size_t> group_split();
   std::vector<IndexPair> candidates_;  // the lean layout's, during a rebuild (the others stream them)
