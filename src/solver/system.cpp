@@ -449,20 +449,11 @@ std::pair<std::size_t, std::size_t> System::group_split() {
   }
   part[tid + 1] = sum;
 #pragma omp barrier
-  std::uint64_t offset = 0, total = 0;
-  for (std::size_t t = 0; t < nth; ++t) {
-    if (t < tid) offset += part[t + 1];
-    total += part[t + 1];
-  }
+  std::uint64_t offset = 0;
+  for (std::size_t t = 0; t < tid; ++t) offset += part[t + 1];
   for (std::size_t g = c0; g < c1; ++g) prefix[g + 1] += offset;
 #pragma omp barrier
-  // The first group whose start reaches thread t's share.
-  auto start = [&](std::size_t t) -> std::size_t {
-    if (t == 0) return 0;
-    if (t == nth) return ng;
-    const std::uint64_t target = total / nth * t + total % nth * t / nth;
-    return static_cast<std::size_t>(std::lower_bound(prefix, prefix + ng + 1, target) - prefix);
-  };
+  auto start = [&](std::size_t t) { return cost_share_start(prefix, ng, t, nth); };  // parallel.hpp
   // (Each bound written by one thread; read again only in a later region.)
   if (tid == 0) {
     starts[0] = 0;

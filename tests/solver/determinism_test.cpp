@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 
+#include "solver/parallel.hpp"
 #include "solver/scenes.hpp"
 #include "support/state_by_id.hpp"
 
@@ -137,6 +138,39 @@ TEST(Determinism, CrossesSameBitsForThreadsAndStorageOrder) {
 
   EXPECT_EQ(bit_differences(one, run_steps(shuffled_copy(start, 5), 1, 1500)), 0u);
   EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
+}
+
+TEST(Determinism, CostSharesCoverTheItemsInOrderAndBalanceTheirCost) {
+  // cost_share_start (solver/parallel.hpp), the force loop's split of the groups: for any
+  // costs and thread count the shares are contiguous, in order, cover every item once, and
+  // each holds its ideal share of the cost within the largest item's cost (plus one: the
+  // shares' bounds are floors of the total's fractions).
+  std::mt19937_64 rng(3);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t n = trial % 7 == 0 ? trial % 3 : 1 + rng() % 500;
+    const std::size_t nth = 1 + rng() % 17;
+    std::vector<std::uint64_t> prefix(n + 1, 0);
+    std::uint64_t largest = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      // Mostly cheap items with runs of dear ones (a pile's touching contacts).
+      const std::uint64_t c = (i / 40) % 3 == 0 ? 2 + 40 * (rng() % 4) : 2 + rng() % 3;
+      largest = std::max(largest, c);
+      prefix[i + 1] = prefix[i] + c;
+    }
+    const double ideal = static_cast<double>(prefix[n]) / static_cast<double>(nth);
+    std::size_t covered = 0;
+    for (std::size_t t = 0; t < nth; ++t) {
+      const std::size_t a = cost_share_start(prefix.data(), n, t, nth);
+      const std::size_t b = cost_share_start(prefix.data(), n, t + 1, nth);
+      ASSERT_EQ(a, covered) << "n " << n << " threads " << nth << " share " << t;
+      ASSERT_LE(a, b);
+      covered = b;
+      const double share = static_cast<double>(prefix[b] - prefix[a]);
+      EXPECT_LE(std::abs(share - ideal), static_cast<double>(largest + 1))
+          << "n " << n << " threads " << nth << " share " << t;
+    }
+    EXPECT_EQ(covered, n);
+  }
 }
 
 }  // namespace
