@@ -4,7 +4,8 @@
 //    impact (loose: ~3 contacts per cross);
 //  - BM_DenseCrossStep: the dense settled 10^4 crosses every benchmark shares
 //    (bench_packings.hpp: ~10 contacts per cross; set TANGLE_BENCH_CACHE to load it
-//    instead of building it, which takes minutes), issue 3's benchmark.
+//    instead of building it, which takes minutes), issue 3's benchmark;
+//  - BM_DenseCrossStepPoint: the same with the paper's point contacts (no patch).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -56,6 +57,17 @@ void BM_DenseCrossStep(benchmark::State& state) {
   step_and_count(state, dense(n), n, static_cast<int>(state.range(1)));
 }
 BENCHMARK(BM_DenseCrossStep)->Args({10000, 1})->Args({10000, 2})->Iterations(30)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// The same packing stepped with the paper's point contacts (ContactModel::Point: no
+// overlap patch of touching faces). The packing was settled with patches, so its
+// overlaps are those of the patch law; over 30 steps that changes the cost little.
+void BM_DenseCrossStepPoint(benchmark::State& state) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  System sys = dense(n);
+  sys.params.contact_model = ContactModel::Point;
+  step_and_count(state, std::move(sys), n, static_cast<int>(state.range(1)));
+}
+BENCHMARK(BM_DenseCrossStepPoint)->Args({10000, 1})->Args({10000, 2})->Iterations(30)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 void step_and_count(benchmark::State& state, System sys, std::size_t n, int threads) {
   omp_set_num_threads(threads);

@@ -6,7 +6,8 @@
 namespace tangle {
 
 CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
-                                std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
+                                std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st,
+                                bool patch) {
   // One named result on every path, so that it is built in the caller's slot.
   CrustContact c;
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
@@ -59,7 +60,7 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
   if (box_pair && !g.intersecting && g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
     simplex = 0;
   // Flat contacts of two boxes: the overlap patch, not GJK's witness (contact_patch.hpp).
-  if (c.status == ContactStatus::Contact && box_pair)
+  if (patch && c.status == ContactStatus::Contact && box_pair)
     box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
                   pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
                   pb.has_face_split ? pb.face_split.data() : nullptr);

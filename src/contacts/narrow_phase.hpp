@@ -118,12 +118,16 @@ inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, 
 // Piece pair, past piece_pair_culled (not a sphere pair); in narrow_phase.cpp, out of
 // line by construction.
 CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
-                                std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st);
+                                std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st,
+                                bool patch);
 
 // Piece pair. `axis` is the cached separating axis of a box pair (-1: none);
-// `simplex` last step's GJK simplex (encode_simplex; 0: cold start).
+// `simplex` last step's GJK simplex (encode_simplex; 0: cold start). `patch`: two boxes
+// in contact get the overlap patch of their faces (contact_patch.hpp; ContactModel::Patch),
+// or keep GJK's point contact (ContactModel::Point).
 inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
-                                  std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st) {
+                                  std::int8_t& axis, std::uint32_t& simplex, NarrowStats& st,
+                                  bool patch = true) {
   if (pa.kind == PieceKind::Sphere && pb.kind == PieceKind::Sphere) {
     CrustContact c;
     const Vec3 d = xa.position - xb.position;
@@ -137,7 +141,7 @@ inline CrustContact piece_contact(const Piece& pa, const Pose& xa, const Piece& 
     return c;
   }
   if (piece_pair_culled(pa, xa, pb, xb, axis, simplex, st)) return CrustContact{};
-  return piece_contact_rest(pa, xa, pb, xb, axis, simplex, st);
+  return piece_contact_rest(pa, xa, pb, xb, axis, simplex, st, patch);
 }
 
 // Calls f(world point) for each vertex of a polytope core within a hair (1e-9 of the
@@ -180,8 +184,10 @@ inline Vec3 deepest_core_point(const Piece& p, const Pose& x, const Vec3& n) {
 
 // Piece against a wall. A plane is a half-space: the deepest core point gives the
 // overlap exactly. A rectangle (the gate) is a box core of zero thickness, for GJK.
+// `patch`: a box's face on the wall gets the overlap patch (ContactModel::Patch), or keeps
+// the point contact (ContactModel::Point: on a plane, the touching feature's centroid).
 inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, const ConvexPiece& plate,
-                                 const Pose& plate_pose, NarrowStats& st) {
+                                 const Pose& plate_pose, NarrowStats& st, bool patch = true) {
   CrustContact c;
   if (p.kind == PieceKind::Sphere) {
     const WallProximity pr = wall_proximity(w, x.position);
@@ -202,7 +208,7 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     c.normal = w.normal;
     c.delta = delta;
     c.point = s - 0.5 * (p.shape.crust + d) * w.normal;
-    if (p.kind == PieceKind::Box)
+    if (patch && p.kind == PieceKind::Box)
       box_plane_patch(p.shape.core_half_extents, x, p.shape.crust, w.point, w.normal, c,
                       p.has_face_split ? p.face_split.data() : nullptr);
     return c;
@@ -226,7 +232,7 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     ++st.fallback;
     c = ccd_crust_contact(p.shape, x, plate, plate_pose);
   }
-  if (c.status == ContactStatus::Contact && p.kind == PieceKind::Box)
+  if (patch && c.status == ContactStatus::Contact && p.kind == PieceKind::Box)
     box_box_patch(p.shape.core_half_extents, x, p.shape.crust, plate.core_half_extents, plate_pose,
                   0.0, c, p.has_face_split ? p.face_split.data() : nullptr);
   return c;

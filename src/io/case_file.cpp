@@ -324,6 +324,9 @@ CaseConfig parse_case(toml::table& root, const std::string& path, const std::str
     c.sim.dt = s.positive("dt", std::nullopt);
     c.sim.gravity = s.vec3("gravity", Vec3(0.0, 0.0, -9.81));
     c.sim.memory = s.boolean("memory", true);
+    c.sim.contact_model = s.string("contact_model", std::string("patch"), {"patch", "point"}) == "point"
+                              ? ContactModel::Point
+                              : ContactModel::Patch;
     c.sim.skin = s.number("skin", -1.0, 0.0, kInf, true);
     c.sim.allow_large_dt = s.boolean("allow_large_dt", false);
     c.threads = static_cast<int>(s.integer("threads", 0, 0, 4096));

@@ -351,6 +351,12 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     L.params.dt = pr.attr_double("dt");
     L.params.gravity = attr_vec3(pr, "gravity");
     L.params.memory = pr.attr_i64("memory") != 0;
+    // Files before the point model have no contact_model: the patch, all they could be.
+    if (pr.has_attr("contact_model")) {
+      const std::int64_t m = pr.attr_i64("contact_model");
+      if (m != 0 && m != 1) bad(path, fmt::format("params: contact_model = {} is not 0 (patch) or 1 (point)", m));
+      L.params.contact_model = m == 1 ? ContactModel::Point : ContactModel::Patch;
+    }
     L.params.skin = pr.attr_double("skin");
     L.params.allow_large_dt = pr.attr_i64("allow_large_dt") != 0;
     if (!(L.params.dt > 0.0) || !std::isfinite(L.params.dt))
@@ -481,6 +487,7 @@ void write_checkpoint(const fs::path& path, const System& sys, const RunState& r
         pr.set_attr("dt", sys.params.dt);
         pr.set_attr("gravity", std::span<const double>(vec3_array(sys.params.gravity)));
         pr.set_attr("memory", std::int64_t{sys.params.memory ? 1 : 0});
+        pr.set_attr("contact_model", std::int64_t{sys.params.contact_model == ContactModel::Point ? 1 : 0});
         pr.set_attr("skin", sys.params.skin);
         pr.set_attr("allow_large_dt", std::int64_t{sys.params.allow_large_dt ? 1 : 0});
       }

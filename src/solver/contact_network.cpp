@@ -39,6 +39,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
   std::vector<ContactRecord> out;
   out.reserve(cs.active_pair_count() + cs.active_wall_count());
   NarrowStats st;  // discarded
+  const bool patch = sys.params.contact_model == ContactModel::Patch;  // as the run's step
 
   auto pose_of = [&](std::uint32_t i, std::uint16_t piece) {
     const Piece& p = sys.types[s.type[i]].pieces[piece];
@@ -62,7 +63,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
       std::int8_t axis = k < cs.pair_axis.size() ? cs.pair_axis[k] : std::int8_t{-1};
       std::uint32_t simplex = k < cs.pair_simplex.size() ? cs.pair_simplex[k] : 0u;
       cc[k - k0] = piece_contact(ta.pieces[pc.pa], pose_of(a, pc.pa), tb.pieces[pc.pb],
-                                 pose_of(b, pc.pb), axis, simplex, st);
+                                 pose_of(b, pc.pb), axis, simplex, st, patch);
     }
     for (std::uint32_t k = k0; k < k1; ++k) {
       if (!cs.pair_active[k]) continue;
@@ -79,7 +80,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
         std::int8_t axis = -1;
         std::uint32_t simplex = 0;
         cold = piece_contact(ta.pieces[pc.pa], pose_of(a, pc.pa), tb.pieces[pc.pb], pose_of(b, pc.pb),
-                             axis, simplex, st);
+                             axis, simplex, st, patch);
         if (cold.status != ContactStatus::Contact) {
           cold.delta = 0.0;
           cold.point = 0.5 * (pose_of(a, pc.pa).position + pose_of(b, pc.pb).position);
@@ -117,7 +118,7 @@ std::vector<ContactRecord> contact_network(const System& sys) {
       const ConvexPiece plate = make_box(Vec3(0.0, wall.half_u, wall.half_v), 0.0);
       const Pose plate_pose{wall.point, (Mat3() << wall.normal, wall.u, wall.v).finished()};
       wc[k - k0] = wall_contact(t.pieces[w.piece], pose_of(static_cast<std::uint32_t>(i), w.piece),
-                                wall, plate, plate_pose, st);
+                                wall, plate, plate_pose, st, patch);
     }
     for (std::uint32_t k = k0; k < k1; ++k) {
       if (!cs.wall_active[k]) continue;

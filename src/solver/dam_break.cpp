@@ -144,13 +144,13 @@ std::string RunSummary::to_json() const {
       "  \"run_time\": {:.6g},\n  \"steps\": {},\n  \"rebuilds\": {},\n  \"wall_seconds\": {:.4g},\n"
       "  \"particle_steps_per_second\": {:.4g},\n  \"threads\": {},\n  \"final_mean_speed\": {:.4g},\n"
       "  \"final_contacts\": {},\n  \"reached_rest\": {},\n  \"finished\": {},\n"
-      "  \"stop_reason\": \"{}\",\n  \"checkpoint\": \"{}\",\n"
+      "  \"stop_reason\": \"{}\",\n  \"checkpoint\": \"{}\",\n  \"contact_model\": \"{}\",\n"
       "  \"narrow_phase\": {{\"sat_cached\": {}, \"sat_full\": {}, \"face\": {}, \"gjk_warm\": {}, "
       "\"gjk_cold\": {}, \"fallbacks\": {}}}\n}}\n",
       case_name, n, h0, l0, w0, h_inf, l_inf, regime, settle_time, run_time, steps, rebuilds,
       wall_seconds, particle_steps_per_second, omp_get_max_threads(), final_mean_speed,
       final_contacts, reached_rest ? "true" : "false", finished ? "true" : "false", stop_reason,
-      checkpoint, narrow.sat_cached, narrow.sat_full, narrow.face, narrow.gjk_warm, narrow.gjk_cold,
+      checkpoint, contact_model, narrow.sat_cached, narrow.sat_full, narrow.face, narrow.gjk_warm, narrow.gjk_cold,
       narrow.fallback);
 }
 
@@ -165,11 +165,12 @@ std::string RunSummary::to_text() const {
   s += fmt::format(
       "  time      settle {:.3f} s, run {:.3f} s simulated ({}); {} steps, {} list rebuilds\n"
       "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n"
-      "  narrow    {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks\n",
+      "  narrow    {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks;"
+      " {} contacts of faces\n",
       settle_time, run_time, stop_reason, steps, rebuilds, wall_seconds, particle_steps_per_second,
       1e9 / std::max(1.0, particle_steps_per_second), omp_get_max_threads(),
       narrow.face, narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm, narrow.sat_full + narrow.sat_cached,
-      narrow.sat_cached, narrow.fallback);
+      narrow.sat_cached, narrow.fallback, contact_model);
   if (!finished)
     s += fmt::format("  stopped   at step {}; continue with: tangle resume {}\n", steps, checkpoint);
   return s;
@@ -590,6 +591,7 @@ class Runner {
     sum.final_mean_speed = d.mean_speed;
     sum.final_contacts = d.contacts;
     sum.narrow = sys_.narrow_stats;
+    sum.contact_model = sys_.params.contact_model == ContactModel::Point ? "point" : "patch";
     sum.checkpoint = last_ckpt_.string();
     sum.output_dir = out_.string();
     if (sum.finished) {

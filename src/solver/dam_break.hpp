@@ -32,6 +32,7 @@ struct RunSummary {
   double final_mean_speed = 0;
   std::size_t final_contacts = 0;
   NarrowStats narrow;                // how the narrow phase resolved piece pairs
+  std::string contact_model = "patch";  // of faces touching faces: "patch" or "point"
   bool reached_rest = false;
   bool finished = false;             // false: stopped early (signal or step limit), resumable
   std::string stop_reason;           // "rest", "t_max", "signal", "step limit"

@@ -475,6 +475,7 @@ void System::generic_contacts(NarrowStats& st) {
   const Vec3* w = store.w.data();
   const std::uint16_t* type = store.type.data();
   ContactSet& cs = contacts;
+  const bool patch = params.contact_model == ContactModel::Patch;
 
   // Two contacts of one particle pair are one physical contact when one body's side
   // is the same piece, the normals agree and both contact points lie in the region
@@ -850,7 +851,7 @@ void System::generic_contacts(NarrowStats& st) {
       const Piece& pb = tb.pieces[pc.pb];
       new (&cc[k - k0]) CrustContact(piece_contact(pa, poses[piece_offset_[a] + pc.pa], pb,
                                                    poses[piece_offset_[b] + pc.pb],
-                                                   cs.pair_axis[k], cs.pair_simplex[k], st));
+                                                   cs.pair_axis[k], cs.pair_simplex[k], st, patch));
     }
     // Most particle pairs of a packing touch with one piece pair or none: the bed of a
     // plane and the merge below act between two contacts, so they are skipped for fewer
@@ -943,7 +944,7 @@ void System::generic_contacts(NarrowStats& st) {
       const Piece& p = t.pieces[wc.piece];
       const Pose plate{wall.point, (Mat3() << wall.normal, wall.u, wall.v).finished()};
       new (&cc[k - k0])
-          CrustContact(wall_contact(p, poses[piece_offset_[i] + wc.piece], wall, plates_[wc.wall], plate, st));
+          CrustContact(wall_contact(p, poses[piece_offset_[i] + wc.piece], wall, plates_[wc.wall], plate, st, patch));
     }
     for (std::uint32_t k2 = k0 + 1; k2 < kmax; ++k2) {
       CrustContact& c2 = cc[k2 - k0];

@@ -19,10 +19,18 @@
 
 namespace tangle {
 
+// The contact of polytope pieces (boxes) that touch face to face: the overlap patch of
+// contact_patch.hpp (a Winkler bed over the faces' overlap, with its line bed and point
+// rule; the default), or the paper's point contact alone (DESIGN.md decision 4: GJK's
+// closest points, one force per piece pair, the point a closest feature's centroid on a
+// plane wall).
+enum class ContactModel : std::uint8_t { Patch = 0, Point = 1 };
+
 struct SimParams {
   double dt = 1e-6;                         // [s]
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);     // [m/s^2]
   bool memory = true;                       // tangential (and rolling) history terms
+  ContactModel contact_model = ContactModel::Patch;
   double skin = -1.0;                       // Verlet skin [m]; < 0: 0.1 x smallest bounding diameter
   bool allow_large_dt = false;              // accept dt > T_c / 10
 };

@@ -75,6 +75,7 @@ TEST(CaseFile, ValidCaseLoadsWithDefaults) {
   const CaseConfig c = load_case(write_case(kValid, "valid"));
   EXPECT_DOUBLE_EQ(c.sim.dt, 2.5e-6);
   EXPECT_TRUE(c.sim.memory);
+  EXPECT_EQ(c.sim.contact_model, ContactModel::Patch);
   EXPECT_EQ(c.sim.gravity, Vec3(0, 0, -9.81));
   ASSERT_EQ(c.types.size(), 1u);
   EXPECT_FALSE(c.particle_particle.from_procedure);
@@ -113,6 +114,10 @@ TEST(CaseFile, BadValuesSayWhatWasExpected) {
   EXPECT_NE(e.find("not both"), std::string::npos) << e;
   e = error_of(replace(kValid, "x = 0.04", "x = 0.04\nmotion = \"slow\""), "motion");
   EXPECT_NE(e.find("gate.motion"), std::string::npos) << e;
+  e = error_of(replace(kValid, "dt = 2.5e-6", "dt = 2.5e-6\ncontact_model = \"flat\""), "model");
+  EXPECT_NE(e.find("tangle_case_test_model.toml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("simulation.contact_model"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"flat\" is not one of"), std::string::npos) << e;
 }
 
 // [settle] and [run] rest_window: 0.05 s unless given, 0 allowed (the old single
@@ -151,8 +156,10 @@ TEST(CaseFile, MissingFile) {
 
 TEST(CaseFile, OverridesApplyBeforeValidation) {
   const std::string p = write_case(kValid, "override");
-  const CaseConfig c = load_case(p, {"simulation.memory=false", "fill.count=20", "gate.motion=\"lift\""});
+  const CaseConfig c = load_case(p, {"simulation.memory=false", "fill.count=20", "gate.motion=\"lift\"",
+                                     "simulation.contact_model=\"point\""});
   EXPECT_FALSE(c.sim.memory);
+  EXPECT_EQ(c.sim.contact_model, ContactModel::Point);
   EXPECT_EQ(c.fill_count, 20u);
   EXPECT_EQ(c.gate, GateMotion::Lift);
   EXPECT_THROW(load_case(p, {"simulation.bogus=1"}), CaseError);

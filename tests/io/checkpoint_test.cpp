@@ -323,6 +323,37 @@ fs::path cross_checkpoint_as_version(const char* dir_name, std::int64_t version)
 
 // Version 3 has no run/quiet_since (the settle stage's quiet spell): read as -1, none
 // (the rest window then starts at the next quiet check), everything else as written.
+// The contact model is a parameter of the run: a run of the point model restarts as one; a
+// file without the attribute (written before the point model) is read as the patch, all it
+// could be; a value that names no model is refused.
+TEST(Checkpoint, ContactModelIsKept) {
+  System src = cross_run();
+  src.params.contact_model = ContactModel::Point;
+  const fs::path p = temp_dir("contact_model") / "point.h5";
+  write_checkpoint(p, src, sample_run_state(src.store.size()), "c.toml", "text");
+  System dst = cross_case();
+  RunState back;
+  read_checkpoint(p, dst, back);
+  EXPECT_EQ(dst.params.contact_model, ContactModel::Point);
+  {
+    h5::File f = h5::File::open(p, true);
+    const h5::Group pr = f.group("params");
+    ASSERT_TRUE(pr.has_attr("contact_model"));
+    ASSERT_GE(H5Adelete(pr.id(), "contact_model"), 0);
+    f.close();
+  }
+  System old = cross_case();
+  old.params.contact_model = ContactModel::Point;
+  read_checkpoint(p, old, back);
+  EXPECT_EQ(old.params.contact_model, ContactModel::Patch);
+  {
+    h5::File f = h5::File::open(p, true);
+    f.group("params").set_attr("contact_model", std::int64_t{7});
+    f.close();
+  }
+  expect_refused(p, std::vector<std::string>{"contact_model = 7"});  // (info does not read params)
+}
+
 TEST(Checkpoint, Version3IsRead) {
   const System& src = cross_run();
   const fs::path p = cross_checkpoint_as_version("version3", 3);

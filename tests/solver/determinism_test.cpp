@@ -140,6 +140,17 @@ TEST(Determinism, CrossesSameBitsForThreadsAndStorageOrder) {
   EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
 }
 
+TEST(Determinism, PointModelCrossesSameBitsForThreads) {
+  // The paper's point contacts (ContactModel::Point): the same bits on 1 and 2 threads, and
+  // another trajectory than the patch's from the same start (for the crosses that touch
+  // face to face in these 500 steps: 37 of the 200).
+  System start = cross_start();
+  start.params.contact_model = ContactModel::Point;
+  const StateById one = run_steps(start, 1, 500);
+  EXPECT_EQ(bit_differences(one, run_steps(start, 2, 500)), 0u);
+  EXPECT_GT(bit_differences(one, run_steps(cross_start(), 1, 500)), 20u);
+}
+
 TEST(Determinism, CostSharesCoverTheItemsInOrderAndBalanceTheirCost) {
   // cost_share_start (solver/parallel.hpp), the force loop's split of the groups: for any
   // costs and thread count the shares are contiguous, in order, cover every item once, and
