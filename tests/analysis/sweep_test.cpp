@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "analysis/sweep.hpp"
+#include "io/case_file.hpp"
 
 using namespace tangle::analysis;
 
@@ -104,4 +105,22 @@ TEST(Sweep, TableFromSummariesAndAnalyses) {
   EXPECT_EQ(r1.rfind("L0=0.04,2,0.04,ran,stable,100,0.04,0.1,2.5,0.05,,0.25,", 0), 0u) << r1;
   EXPECT_EQ(r2.rfind("L0=0.04,3,0.04,pending,", 0), 0u) << r2;
   std::filesystem::remove_all(root);
+}
+
+// Every sweep shipped in data/sweeps expands, and every run of it is a case that loads:
+// its base with the grid's and the set's overrides and its seed.
+TEST(Sweep, EveryShippedSweepsRunsLoad) {
+  const char* env = std::getenv("TANGLE_SOURCE_DIR");
+  const std::filesystem::path src = env ? std::filesystem::path(env) : std::filesystem::path(TANGLE_SOURCE_DIR_DEFAULT);
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(src / "data" / "sweeps")) {
+    if (e.path().extension() != ".toml") continue;
+    const SweepSpec s = load_sweep(e.path());
+    const std::vector<SweepRun> runs = expand_sweep(s);
+    EXPECT_FALSE(runs.empty()) << e.path();
+    for (const SweepRun& r : runs)
+      EXPECT_NO_THROW(tangle::load_case(s.base.string(), r.sets)) << e.path() << " " << r.cell;
+    ++files;
+  }
+  EXPECT_GE(files, 3);
 }
