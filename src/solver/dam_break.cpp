@@ -166,7 +166,7 @@ std::string RunSummary::to_text() const {
       "  time      settle {:.3f} s, run {:.3f} s simulated ({}); {} steps, {} list rebuilds\n"
       "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n"
       "  narrow    {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks;"
-      " {} contacts of faces\n",
+      " contact model {}\n",
       settle_time, run_time, stop_reason, steps, rebuilds, wall_seconds, particle_steps_per_second,
       1e9 / std::max(1.0, particle_steps_per_second), omp_get_max_threads(),
       narrow.face, narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm, narrow.sat_full + narrow.sat_cached,
