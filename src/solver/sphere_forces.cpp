@@ -31,6 +31,7 @@
 #include "kernels/contact_law.hpp"
 #include "kernels/rigid_body.hpp"
 #include "kernels/lanes8.hpp"
+#include "solver/cost_split.hpp"
 #include "solver/parallel.hpp"
 #include "solver/system.hpp"
 
@@ -330,8 +331,29 @@ void System::sphere_forces(bool kick) {
   else
     hist = cs.sphere_hist.data();
 
+  // The pair loop's rows split over the threads by their cost (cost_split), in granules of
+  // kGranule rows: a row costs 1, and kTouchCost more if it touched at the last force
+  // evaluation (the law, its history and its output). An equal count of rows gave a
+  // thread up to 1.4 times the mean cost as a falling lattice landed (its bottom rows
+  // touching, its top ones not), and 1.04-1.08 at 4-16 threads in the packing after
+  // (probe sphsplit, bench/RESULTS.md session 15).
+  constexpr std::size_t kGranule = 64;
+  constexpr std::uint64_t kTouchCost = 6;
+  const std::size_t n_granules = (np + kGranule - 1) / kGranule;
+  if (n >= kMinParallel) prepare_split(n_granules);
+  auto row_split = [&]() -> std::pair<std::size_t, std::size_t> {
+    const auto [g0, g1] = cost_split(n_granules, [&](std::size_t g) {
+      const std::size_t k0 = g * kGranule, k1 = std::min(np, k0 + kGranule);
+      std::uint64_t touching = 0;
+      for (std::size_t k = k0; k < k1; ++k) touching += active[k];
+      return static_cast<std::uint64_t>(k1 - k0) + kTouchCost * touching;
+    });
+    return {std::min(np, g0 * kGranule), std::min(np, g1 * kGranule)};
+  };
+
 #pragma omp parallel if (n >= kMinParallel)
   {
+    const auto [k_begin, k_end] = row_split();
 #if TANGLE_SPHERE_LANES
     if constexpr (Memory && !Rolling) {
       constexpr int L = SphereLanes::L;
@@ -349,8 +371,7 @@ void System::sphere_forces(bool kick) {
         SphereLanes q;
         if constexpr (Uniform) q.uniform(n > 0 ? rad[0] : 0.0, pp[0]);
         int cnt = 0;
-#pragma omp for schedule(static) nowait
-        for (std::size_t k = 0; k < np; ++k) {
+        for (std::size_t k = k_begin; k < k_end; ++k) {
           const PairContact& pc = pairs[k];
           const std::uint32_t a = pc.a, b = pc.b;
           double ra, rb;
@@ -397,8 +418,7 @@ void System::sphere_forces(bool kick) {
     } else
 #endif
     {
-#pragma omp for schedule(static) nowait
-      for (std::size_t k = 0; k < np; ++k) {
+      for (std::size_t k = k_begin; k < k_end; ++k) {
         const PairContact& pc = pairs[k];
         const std::uint32_t a = pc.a, b = pc.b;
         const double ra = rad[a], rb = rad[b];

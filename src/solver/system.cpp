@@ -13,6 +13,7 @@
 #include "contacts/narrow_phase.hpp"
 #include "kernels/lanes8.hpp"
 #include "kernels/rigid_body.hpp"
+#include "solver/cost_split.hpp"
 #include "solver/parallel.hpp"
 
 namespace tangle {
@@ -378,20 +379,7 @@ void System::compute_forces_impl(bool kick) {
   ContactSet& cs = contacts;
 
   NarrowStats stats_total;
-  // group_split's arrays, sized here (not in the region), and whether it splits anew: after
-  // a rebuild, a change of thread count, or kSplitSteps evaluations.
-  constexpr std::uint64_t kSplitSteps = 16;
-  const std::size_t max_threads = static_cast<std::size_t>(omp_get_max_threads());
-  split_fresh_ = split_rebuild_ != rebuild_count || split_starts_.size() != max_threads + 1 ||
-                 step_count - split_step_ >= kSplitSteps;
-  if (split_fresh_) {
-    group_cost_.resize(cs.group_start.empty() ? 1 : cs.group_start.size());
-    group_cost_[0] = 0;
-    cost_part_.assign(max_threads + 1, 0);
-    split_starts_.resize(max_threads + 1);
-    split_rebuild_ = rebuild_count;
-    split_step_ = step_count;
-  }
+  prepare_split(cs.group_start.empty() ? 0 : cs.group_start.size() - 1);  // group_split's
 #pragma omp parallel if (n >= kMinParallelBodies)
   {
     NarrowStats st;
@@ -417,50 +405,36 @@ void System::compute_forces_impl(bool kick) {
   narrow_stats += stats_total;
 }
 
-// This thread's range of the force loop's groups (inside the parallel region; every thread
-// calls it): the ranges split the groups in order into equal shares of their cost, a
-// group's cost kGroupCost + kRowCost per row + kTouchCost per row that touched at the
-// last force evaluation (pair_active). group_cost_ holds the prefix sums: each thread
-// sums its static share of the groups, then the shares' offsets are added.
-// The split is kept for kSplitSteps force evaluations (split_fresh_, decided before the
-// region), and made again after a rebuild.
+// Before the force loop's region: whether its split is made anew (after a rebuild, a change
+// of thread count, or kSplitSteps evaluations), with its arrays sized for n_items (not in
+// the region).
+void System::prepare_split(std::size_t n_items) {
+  constexpr std::uint64_t kSplitSteps = 16;
+  const std::size_t max_threads = static_cast<std::size_t>(omp_get_max_threads());
+  split_fresh_ = split_rebuild_ != rebuild_count || split_starts_.size() != max_threads + 1 ||
+                 split_cost_.size() != n_items + 1 || step_count - split_step_ >= kSplitSteps;
+  if (split_fresh_) {
+    split_cost_.resize(n_items + 1);
+    split_cost_[0] = 0;
+    cost_part_.assign(max_threads + 1, 0);
+    split_starts_.resize(max_threads + 1);
+    split_rebuild_ = rebuild_count;
+    split_step_ = step_count;
+  }
+}
+
+// This thread's range of the force loop's groups: a group costs kGroupCost + kRowCost per
+// row + kTouchCost per row that touched at the last force evaluation (pair_active).
 std::pair<std::size_t, std::size_t> System::group_split() {
   constexpr std::uint64_t kGroupCost = 2, kRowCost = 1, kTouchCost = 40;
   const ContactSet& cs = contacts;
   const std::size_t ng = cs.group_start.empty() ? 0 : cs.group_start.size() - 1;
-  const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
-  if (nth == 1) return {0, ng};
-  const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
-  std::size_t* starts = split_starts_.data();  // nth + 1 (sized before the region)
-  // A kept split is one made for this many threads (a team may be smaller than the
-  // largest, with OMP_DYNAMIC); every thread of the team decides alike.
-  if (!split_fresh_ && split_threads_ == nth) return {starts[tid], starts[tid + 1]};
-  // (Sized by the caller before the region: ng + 1 and nth + 1, element 0 zero.)
-  std::uint64_t* prefix = group_cost_.data();
-  std::uint64_t* part = cost_part_.data();
-  const std::size_t c0 = ng * tid / nth, c1 = ng * (tid + 1) / nth;
-  std::uint64_t sum = 0;
-  for (std::size_t g = c0; g < c1; ++g) {
+  return cost_split(ng, [&](std::size_t g) {
     const std::uint32_t k0 = cs.group_start[g], k1 = cs.group_start[g + 1];
     std::uint64_t touching = 0;
     for (std::uint32_t k = k0; k < k1; ++k) touching += cs.pair_active[k];
-    sum += kGroupCost + kRowCost * (k1 - k0) + kTouchCost * touching;
-    prefix[g + 1] = sum;
-  }
-  part[tid + 1] = sum;
-#pragma omp barrier
-  std::uint64_t offset = 0;
-  for (std::size_t t = 0; t < tid; ++t) offset += part[t + 1];
-  for (std::size_t g = c0; g < c1; ++g) prefix[g + 1] += offset;
-#pragma omp barrier
-  auto start = [&](std::size_t t) { return cost_share_start(prefix, ng, t, nth); };  // parallel.hpp
-  // (Each bound written by one thread; read again only in a later region.)
-  if (tid == 0) {
-    starts[0] = 0;
-    split_threads_ = nth;
-  }
-  starts[tid + 1] = start(tid + 1);
-  return {start(tid), starts[tid + 1]};
+    return kGroupCost + kRowCost * (k1 - k0) + kTouchCost * touching;
+  });
 }
 
 // Contacts of particles glued from pieces: per particle pair (group), every piece

@@ -131,13 +131,17 @@ class System {
   std::vector<double> pp_reff_;           // reduced radius R_ij of (A5) per piece-type pair
   std::vector<double> radius_;            // bounding radius per storage index
   std::vector<std::uint32_t> perm_;
-  // The force loop's split of the groups over the threads (group_split): the prefix sums
-  // of the groups' cost, and each thread's share's sum.
-  std::vector<std::uint64_t> group_cost_, cost_part_;
-  std::vector<std::size_t> split_starts_;  // each thread's first group, and ng
+  // The force loop's split of its items over the threads by their cost (cost_split,
+  // solver/cost_split.hpp; the generic loop's groups, the sphere loop's rows): the prefix
+  // sums of the items' cost, and each thread's share's sum.
+  std::vector<std::uint64_t> split_cost_, cost_part_;
+  std::vector<std::size_t> split_starts_;  // each thread's first item, and the count
   std::uint64_t split_rebuild_ = ~0ull, split_step_ = 0;
   std::size_t split_threads_ = 0;  // the team the kept split was made for
   bool split_fresh_ = true;
+  void prepare_split(std::size_t n_items);
+  template <class Cost>
+  std::pair<std::size_t, std::size_t> cost_split(std::size_t n_items, Cost&& cost);
   std::pair<std::size_t, std::size_t> group_split();
   std::vector<IndexPair> candidates_;  // the lean layout's, during a rebuild (the others stream them)
   ContactSet::Carry carry_;            // only during a rebuild

@@ -103,6 +103,9 @@ TEST(Determinism, LeanSpheresSameBitsForThreadsAndStorageOrder) {
   const StateById one = by_id(one_sys);
   const StateById two = run_steps(start, 2, 2000);
   EXPECT_EQ(bit_differences(one, two), 0u);
+  // Three threads: the pair loop's rows split by their cost (cost_split, in granules of
+  // rows, made again every 16 steps and after each rebuild) with shares that do not divide.
+  EXPECT_EQ(bit_differences(one, run_steps(start, 3, 2000)), 0u);
   EXPECT_GT(bit_differences(one, by_id(start)), start.store.size() / 2);
   EXPECT_EQ(bit_differences(run_steps(start, 2, 500), run_steps(shuffled_copy(start, 4), 1, 500)), 0u);
 }
