@@ -26,7 +26,8 @@ def runs_from(paths):
             for r in read_rows(p):
                 if r.get("status") != "analysed":
                     continue
-                runs.append({k: (num(v) if k not in ("cell", "regime", "status", "dir") else v) for k, v in r.items()})
+                runs.append({k: (num(v) if k not in ("cell", "regime", "status", "dir") and not k.startswith("grid_")
+                                 else v) for k, v in r.items()})
         else:
             a = load_analysis(p)
             d = a.get("deposit")
@@ -38,6 +39,14 @@ def runs_from(paths):
             r["regime"] = d.get("regime", "")
             runs.append(r)
     return runs
+
+
+ENSEMBLE_COLOURS = ("tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+
+
+def cell_label(r):
+    """A sweep cell's grid values, `contact_model=point, L0=0.04` (the last part of each key)."""
+    return ", ".join(f"{k[len('grid_'):].split('.')[-1]}={v}" for k, v in sorted(r.items()) if k.startswith("grid_"))
 
 
 def panel(runs, key, lo, hi, ylabel, quantity, path, title):
@@ -57,15 +66,21 @@ def panel(runs, key, lo, hi, ylabel, quantity, path, title):
             err = np.nan_to_num(err)
         ax.errorbar(a, y, yerr=err, fmt="o", ms=4, mfc="none", color=colours[regime], capsize=2, lw=0.8,
                     label=f"tangle, {regime} ({len(sel)})")
-    # Ensemble means per cell (more than one seed).
+    # Ensemble means per cell (more than one seed). A few cells each get their own colour and
+    # their grid values as the label (cells that differ by a model, not by a, would
+    # otherwise be one orange cloud); many share one label.
     cells = defaultdict(list)
     for r in runs:
         if np.isfinite(r[key]) and r["a"] > 0:
             cells[r["cell"]].append(r)
-    ens = [(np.mean([r["a"] for r in v]), np.mean([r[key] for r in v]), min(r[key] for r in v),
-            max(r[key] for r in v)) for v in cells.values() if len(v) > 1]
-    if ens:
-        ea, ey, emin, emax = map(np.array, zip(*ens))
+    ens = [(cell_label(v[0]), np.mean([r["a"] for r in v]), np.mean([r[key] for r in v]), min(r[key] for r in v),
+            max(r[key] for r in v)) for _, v in sorted(cells.items()) if len(v) > 1]
+    if 0 < len(ens) <= len(ENSEMBLE_COLOURS):
+        for (name, ea, ey, emin, emax), c in zip(ens, ENSEMBLE_COLOURS):
+            ax.errorbar([ea], [ey], yerr=[[ey - emin], [emax - ey]], fmt="D", ms=6, color=c, capsize=3,
+                        label=f"mean (min-max){': ' + name if name else ''}")
+    elif ens:
+        _, ea, ey, emin, emax = map(np.array, zip(*ens))
         ax.errorbar(ea, ey, yerr=[ey - emin, emax - ey], fmt="D", ms=6, color="tab:orange", capsize=3,
                     label="ensemble mean (min-max)")
     draw_laws(ax, quantity)
