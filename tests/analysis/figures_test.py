@@ -231,6 +231,11 @@ def main():
     check(rows[0][3:] == ["collapsed", "1", "2"] and rows[1][3:] == ["intermittent", "0.5", "2"], rows)
     # H0 measured with the default 0.43 mm pixel: within half a pixel of 20 mm.
     check(all(abs(float(r[2]) - 0.020) <= 0.215e-3 + 1e-12 for r in rows), rows)
+    # A cell's label names its grid values, strings kept (a sweep over the contact models).
+    sys.path.insert(0, os.path.join(REPO, "scripts"))
+    import plot_runout
+    label = plot_runout.cell_label({"grid_simulation.contact_model": "point", "grid_L0": "0.04", "a": 1.2})
+    check(label == "L0=0.04, contact_model=point", label)
     print("figures test: OK")
 
 
