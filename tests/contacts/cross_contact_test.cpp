@@ -5,11 +5,13 @@
 
 #include "solver/scenes.hpp"
 #include "support/floor.hpp"
+#include "support/probe_system.hpp"
 
 namespace tangle {
 namespace {
 
 using test::floor_only;
+using test::probe_system;
 
 TEST(Cross, DroppedFlatComesToRestFlat) {
   omp_set_num_threads(1);
@@ -32,23 +34,6 @@ TEST(Cross, DroppedFlatComesToRestFlat) {
   EXPECT_NEAR(sink, expected, 0.05 * expected);
   EXPECT_EQ(d.wall_contacts, 2u);
   EXPECT_EQ(sys.narrow_stats.fallback, 0u);
-}
-
-// A flat cross (type 0, `base`) at the origin and `probe` (type 1) at `at`, turned by
-// `q`, without gravity, prepared: one force evaluation (the time step plays no part).
-System probe_system(const ParticleType& base, const ParticleType& probe, const Vec3& at,
-                    const Quat& q) {
-  System sys;
-  sys.types = {base, probe};
-  sys.particle_particle = table1_material(0.46);
-  sys.particle_wall = table1_material(0.62);
-  sys.params.dt = 2.5e-6;
-  sys.params.gravity = Vec3::Zero();
-  sys.params.allow_large_dt = true;
-  sys.store.add(0, Vec3::Zero(), Quat::Identity());
-  sys.store.add(1, at, q);
-  sys.prepare();
-  return sys;
 }
 
 // The normal force on `probe` placed above the centre of a flat cross with the overlap

@@ -7,6 +7,7 @@
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
 #include "support/floor.hpp"
+#include "support/probe_system.hpp"
 
 namespace tangle {
 namespace {
@@ -65,17 +66,8 @@ TEST(PointModel, BoxFacesKeepGjksPointContact) {
 // delta, without gravity: the vertical force on the probe after one force evaluation.
 double force_on_probe(const ParticleType& base, const ParticleType& probe, double probe_half_height,
                       double delta, ContactModel model, std::size_t* contacts) {
-  System sys;
-  sys.types = {base, probe};
-  sys.particle_particle = table1_material(0.46);
-  sys.particle_wall = table1_material(0.62);
-  sys.params.dt = 2.5e-6;
-  sys.params.gravity = Vec3::Zero();
-  sys.params.allow_large_dt = true;
-  sys.params.contact_model = model;
-  sys.store.add(0, Vec3::Zero(), Quat::Identity());
-  sys.store.add(1, Vec3(0.0, 0.0, 0.0015 + probe_half_height - delta), Quat::Identity());
-  sys.prepare();
+  const System sys = test::probe_system(base, probe, Vec3(0.0, 0.0, 0.0015 + probe_half_height - delta),
+                                        Quat::Identity(), model);
   *contacts = sys.contacts.active_pair_count();
   return sys.store.f[sys.store.index_of_id[1]].z();
 }
