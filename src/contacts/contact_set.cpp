@@ -225,8 +225,12 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   };
 
   // Piece pairs of every candidate particle pair, oriented by id. Spheres: one row and
-  // one group per candidate, so both are sized exactly instead of grown by doubling.
-  if (lean) {
+  // one group per candidate, so both are sized exactly instead of grown by doubling (with
+  // rolling friction too: the full layout of single-piece particles, given the whole list).
+  bool single_pieces = true;
+  for (const ParticleType& t : types) single_pieces = single_pieces && t.pieces.size() == 1;
+  const bool one_row_each = lean || (single_pieces && !source);
+  if (one_row_each) {
     if (pairs.capacity() < candidates.size()) std::vector<PairContact>().swap(pairs);
     if (group_start.capacity() < candidates.size() + 1) std::vector<std::uint32_t>().swap(group_start);
     pairs.reserve(candidates.size());
@@ -234,7 +238,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
   }
   pairs.clear();
   group_start.clear();
-  if (lean) {
+  if (one_row_each) {
     // One sphere pair per candidate: a parallel map (every particle has one piece, so
     // there is no piece-level cull).
     const std::size_t ncand = candidates.size();
@@ -338,7 +342,7 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
       local_groups[t].clear();
     }
   };
-  if (!lean) {
+  if (!one_row_each) {
     if (source) {
       std::vector<IndexPair> block;
       while ((*source)(block)) add_block(block);
@@ -418,28 +422,52 @@ void ContactSet::build_rows(const ParticleStore& s, std::span<const ParticleType
     pair_active[k] = 1;
   }
 
-  // Wall candidates: every piece within its bounding reach of an active wall.
+  // Wall candidates: every piece within its bounding reach of an active wall. Each thread
+  // takes a contiguous share of the particles into its own list, and the lists are copied
+  // into place in share order: the rows of the serial loop for any thread count (serial,
+  // this loop was 7 % of a sphere rebuild on one thread, perf).
   walls.clear();
   wall_start.assign(n + 1, 0);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const ParticleType& t = types[s.type[i]];
-    for (std::uint16_t w = 0; w < wall_list.size(); ++w) {
-      if (!wall_list[w].active) continue;
-      const WallProximity pr = wall_proximity(wall_list[w], s.x[i]);
-      if (pr.distance >= t.bounding_radius + skin) continue;
-      for (std::uint16_t p = 0; p < t.pieces.size(); ++p) {
-        if (t.pieces.size() > 1) {
-          const Vec3 c = s.x[i] + s.q[i] * t.pieces[p].position;
-          if (wall_proximity(wall_list[w], c).distance >= t.pieces[p].radius + skin) continue;
+  {
+    const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
+    std::vector<std::vector<WallContact>> local(static_cast<std::size_t>(nt));
+#pragma omp parallel num_threads(nt)
+    {
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
+      const std::size_t i0 = n * t / nth, i1 = n * (t + 1) / nth;
+      std::vector<WallContact>& mine = local[t];
+      for (std::size_t ii = i0; ii < i1; ++ii) {
+        const std::uint32_t i = static_cast<std::uint32_t>(ii);
+        const std::size_t before = mine.size();
+        const ParticleType& t_i = types[s.type[i]];
+        for (std::uint16_t w = 0; w < wall_list.size(); ++w) {
+          if (!wall_list[w].active) continue;
+          const WallProximity pr = wall_proximity(wall_list[w], s.x[i]);
+          if (pr.distance >= t_i.bounding_radius + skin) continue;
+          for (std::uint16_t p = 0; p < t_i.pieces.size(); ++p) {
+            if (t_i.pieces.size() > 1) {
+              const Vec3 c = s.x[i] + s.q[i] * t_i.pieces[p].position;
+              if (wall_proximity(wall_list[w], c).distance >= t_i.pieces[p].radius + skin) continue;
+            }
+            mine.push_back({i, p, w});
+          }
         }
-        walls.push_back({i, p, w});
+        wall_start[i + 1] = static_cast<std::uint32_t>(mine.size() - before);  // a count, summed below
       }
+#pragma omp barrier
+#pragma omp single
+      {
+        for (std::size_t i = 0; i < n; ++i) wall_start[i + 1] += wall_start[i];
+        walls.resize(wall_start[n]);
+      }
+      std::copy(mine.begin(), mine.end(), walls.begin() + wall_start[i0]);
     }
-    wall_start[i + 1] = static_cast<std::uint32_t>(walls.size());
   }
   if (!lean) walls.shrink_to_fit();
   wall_hist.assign(walls.size(), ContactHistory{});
   wall_active.assign(walls.size(), 0);
+#pragma omp parallel for schedule(static) if (walls.size() >= kMinParallel)
   for (std::size_t k = 0; k < walls.size(); ++k) {
     const WallContact& c = walls[k];
     const std::uint32_t h = find_carry(s.id[c.i], c.wall, c.piece, kWallFlag);

@@ -173,7 +173,11 @@ void System::rebuild() {
   // contacts.rebuild releases the carried history once read: ~120-450 B per particle
   // that would otherwise stay resident between rebuilds (collect_carry sizes it again).
   const RowLayout layout = row_layout();
-  if (layout == RowLayout::Lean) {
+  // Spheres (with or without rolling friction): the whole candidate list, found by the
+  // threads (~7 pairs, 56 B per sphere). Streamed block by block, each block's search ran on
+  // one thread: a rebuild of 20000 landing spheres with rolling friction took 383 ns per
+  // sphere on 1 thread and 395 on 2 (bench/RESULTS.md, session 15).
+  if (layout == RowLayout::Lean || spheres_only()) {
     grid_.find_pairs(store.x, radius_, skin_, candidates_);
     contacts.rebuild(store, types, walls, std::move(candidates_), skin_, carry_, layout);
   } else {
