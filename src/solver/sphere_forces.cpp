@@ -335,7 +335,7 @@ void System::sphere_forces(bool kick) {
   // kGranule rows: a row costs 1, and kTouchCost more if it touched at the last force
   // evaluation (the law, its history and its output). An equal count of rows gave a
   // thread up to 1.4 times the mean cost as a falling lattice landed (its bottom rows
-  // touching, its top ones not), and 1.04-1.08 at 4-16 threads in the packing after
+  // touching, its top ones not), and 1.01-1.08 at 4-16 threads in the packing after
   // (probe sphsplit, bench/RESULTS.md session 15).
   constexpr std::size_t kGranule = 64;
   constexpr std::uint64_t kTouchCost = 6;
