@@ -92,6 +92,24 @@ TEST(PointModel, SharedCentrePushesOnce) {
   }
 }
 
+TEST(PointModel, CrossOnACrossIsFourContacts) {
+  // A cross lying flat on a cross (in register, or turned by 0.3 rad), sunk by delta:
+  // with points each of the four arm pairs is a contact of its own, k_n delta each; the
+  // patch makes the faces in one plane one bed, k_n delta in all
+  // (Cross.CrossLyingOnACrossInRegisterIsOneBed).
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const double delta = 2e-6, kn_delta = 4.5e5 * delta;
+  for (double turn : {0.0, 0.3}) {
+    const Quat q(Eigen::AngleAxisd(turn, Vec3::UnitZ()));
+    const Vec3 at(0.0, 0.0, 0.003 - delta);
+    const System point = test::probe_system(cross, cross, at, q, ContactModel::Point);
+    const System patch = test::probe_system(cross, cross, at, q, ContactModel::Patch);
+    EXPECT_EQ(point.contacts.active_pair_count(), 4u) << turn;
+    EXPECT_NEAR(point.store.f[point.store.index_of_id[1]].z(), 4.0 * kn_delta, 1e-6 * kn_delta) << turn;
+    EXPECT_NEAR(patch.store.f[patch.store.index_of_id[1]].z(), kn_delta, 1e-6 * kn_delta) << turn;
+  }
+}
+
 // The largest mean speed over [t0, t1] of a cross dropped from 1.5 cm onto the floor,
 // tilted by 0.05 rad, with the given contact model.
 double speed_after_drop(ContactModel model, double t0, double t1) {
