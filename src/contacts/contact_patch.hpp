@@ -57,14 +57,17 @@ struct PVert {
 };
 inline constexpr int kMaxPatch = 12;  // a quad clipped by 5 half-planes has <= 9
 
-struct Poly {
-  std::array<PVert, kMaxPatch> p;
+// A convex polygon of up to Cap vertices (each clip by a half-plane adds at most one).
+template <int Cap>
+struct PolyN {
+  std::array<PVert, Cap> p;
   int n = 0;
 };
+using Poly = PolyN<kMaxPatch>;
 
 // Sutherland-Hodgman against f(vertex) <= 0, f affine.
-template <class F>
-inline void clip(const Poly& in, Poly& out, F f) {
+template <class P, class F>
+inline void clip(const P& in, P& out, F f) {
   out.n = 0;
   if (in.n == 0) return;
   PVert prev = in.p[in.n - 1];
@@ -86,8 +89,8 @@ inline void clip(const Poly& in, Poly& out, F f) {
 // clip() against u <= b (Upper, on u: V false), u >= b, v <= b or v >= b: a crossing
 // lies on the line, so its clipped coordinate is b itself and only the other and g are
 // interpolated.
-template <bool V, bool Upper>
-inline void clip_axis(const Poly& in, Poly& out, double b) {
+template <bool V, bool Upper, class P>
+inline void clip_axis(const P& in, P& out, double b) {
   // The count in a local: through `out` it made a store-to-load chain of every vertex.
   const int m = in.n;
   int n = 0;
@@ -112,7 +115,8 @@ inline void clip_axis(const Poly& in, Poly& out, double b) {
   out.n = n;
 }
 
-inline double polygon_area(const Poly& q) {
+template <class P>
+inline double polygon_area(const P& q) {
   // The same sum in the same order as over (i, (i + 1) mod n), without the division.
   double a = 0.0;
   for (int i = 0; i + 1 < q.n; ++i) a += q.p[i].u * q.p[i + 1].v - q.p[i + 1].u * q.p[i].v;
@@ -188,15 +192,23 @@ inline RefQuad to_reference(const Vec3& o, const Vec3& eu, const Vec3& ev, const
   return q;
 }
 
-inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool bounded,
-                           const RefQuad& quad, double reach, bool need_area, bool need_p,
-                           PatchSums& s) {
+// The same for any convex incident polygon of n vertices in order (a box face's quad, a
+// cylinder's cap as a regular polygon), its vertices `verts` in reference coordinates; Cap
+// holds n plus one vertex per clip (bounded: four, and the reach).
+// `affine`: three points of the incident face's plane (c0, c1, c3, not collinear) that g is
+// solved from where the whole patch is within reach; nullptr: verts 0, 1 and n - 1 (a
+// polygon clipped beforehand may have those nearly collinear: pass its outline's).
+template <int Cap>
+inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bool bounded,
+                              const patch_detail::PVert* verts, int n_verts, double reach,
+                              bool need_area, bool need_p, PatchSums& s,
+                              const patch_detail::PVert* affine = nullptr) {
   using namespace patch_detail;
-  Poly pa, pb;
-  pa.n = 4;
+  PolyN<Cap> pa, pb;
+  pa.n = n_verts;
   double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
-  for (int i = 0; i < 4; ++i) {
-    pa.p[i] = quad[i];
+  for (int i = 0; i < n_verts; ++i) {
+    pa.p[i] = verts[i];
     umin = std::min(umin, pa.p[i].u);
     umax = std::max(umax, pa.p[i].u);
     vmin = std::min(vmin, pa.p[i].v);
@@ -204,15 +216,15 @@ inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool 
   }
   // Clipping by a half-plane no vertex crosses would return the same vertices in the same
   // order: those passes are skipped (the clipped polygon stays within the quad's box).
-  Poly* cur = &pa;
-  Poly* nxt = &pb;
+  PolyN<Cap>* cur = &pa;
+  PolyN<Cap>* nxt = &pb;
   if (bounded) {
     if (umax > uhi) clip_axis<false, true>(*cur, *nxt, uhi), std::swap(cur, nxt);
     if (umin < ulo) clip_axis<false, false>(*cur, *nxt, ulo), std::swap(cur, nxt);
     if (vmax > vhi) clip_axis<true, true>(*cur, *nxt, vhi), std::swap(cur, nxt);
     if (vmin < vlo) clip_axis<true, false>(*cur, *nxt, vlo), std::swap(cur, nxt);
   }
-  const Poly& a = *cur;
+  const PolyN<Cap>& a = *cur;
   if (a.n < 3) return;
   double gmax = -1e300;
   for (int i = 0; i < a.n; ++i) gmax = std::max(gmax, a.p[i].g);
@@ -239,10 +251,11 @@ inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool 
     s.auv += auv;
     if (gmax <= reach && !need_p) {
       // The whole polygon within reach: p = reach - g is affine over it, p0 + pu u + pv
-      // v (g is affine on the incident face: solved from its corners), so its integrals
-      // are the area moments' combinations, with no second fan (the same raw units:
-      // int p = p0 A + pu A_u + pv A_v, ..., see PatchSums::integrals).
-      const PVert &c0 = quad[0], &c1 = quad[1], &c3 = quad[3];
+      // v (g is affine on the incident face: solved from three of its corners), so its
+      // integrals are the area moments' combinations, with no second fan (the same raw
+      // units: int p = p0 A + pu A_u + pv A_v, ..., see PatchSums::integrals).
+      const PVert &c0 = affine ? affine[0] : verts[0], &c1 = affine ? affine[1] : verts[1],
+                  &c3 = affine ? affine[2] : verts[n_verts - 1];
       const double du1 = c1.u - c0.u, dv1 = c1.v - c0.v, dg1 = c1.g - c0.g;
       const double du3 = c3.u - c0.u, dv3 = c3.v - c0.v, dg3 = c3.g - c0.g;
       const double det = du1 * dv3 - du3 * dv1;
@@ -263,7 +276,7 @@ inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool 
     s.area += polygon_area(a);
   }
   if (gmax > reach) clip(a, *nxt, [reach](const PVert& q) { return q.g - reach; });  // keep p = reach - g >= 0
-  const Poly& b = gmax > reach ? *nxt : a;
+  const PolyN<Cap>& b = gmax > reach ? *nxt : a;
   if (b.n < 3) return;
   s.reached = true;
   // Integrals over the polygon by a fan of triangles (signed areas; the sign cancels):
@@ -295,6 +308,13 @@ inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool 
     add(0.2, 0.6, 0.2, 25.0 / 48.0);
     add(0.2, 0.2, 0.6, 25.0 / 48.0);
   }
+}
+
+inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool bounded,
+                           const RefQuad& quad, double reach, bool need_area, bool need_p,
+                           PatchSums& s) {
+  polygon_patch_add<patch_detail::kMaxPatch>(ulo, uhi, vlo, vhi, bounded, quad.data(), 4, reach,
+                                             need_area, need_p, s);
 }
 
 inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
@@ -355,7 +375,13 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
              std::max(s.ivv / ip - cv * cv, 0.0), out.moments_p);
   out.area = area_norm > 0.0 ? area_norm : s.area;
   out.mean_p = std::abs(ip) / out.area;
-  out.ipp = s.ipp;
+  // int p+^2 dA carries the sign of the polygon's winding in (u, v), as every fan sum does;
+  // the energy needs its size. Measured before: the bed's energy came out negative wherever
+  // the incident face wound clockwise in the reference's axes (a box turned upside down
+  // against the other, half of all poses), and with it the bed band's weight torque and the
+  // two views' blend force pushed the wrong way (ContactPatch.BlendedBedsDoNoWorkAroundALoop,
+  // its upside-down loops).
+  out.ipp = std::abs(s.ipp);
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&
          std::isfinite(out.mean_p);
@@ -1111,6 +1137,316 @@ inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& 
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(nrm, n_inc, s_faces, w_face);
   apply_patch(g, line, 1.0, w_face, wd, dwd, c);
+}
+
+// Sides of the regular polygon a cylinder's cap is taken as for its bed: inscribed in the
+// core's circle, its area 97.4 % of the disc's (the bed's stiffness per area is k_n over
+// the overlap area, so a cap lying flat feels k_n delta whatever the polygon). A regular
+// polygon of three or more sides has an isotropic second moment, so a flat cap's patch
+// torques do not depend on how it is turned about its axis.
+inline constexpr int kCapSides = 16;
+
+namespace patch_detail {
+
+// A flat face a piece offers a patch: a box core's face (a rectangle) or a cylinder core's
+// cap (the regular polygon of kCapSides sides inscribed in its circle).
+struct FlatFace {
+  Vec3 centre, normal, b1, b2;  // centre; outward unit normal; in-plane unit axes
+  double h1 = 0.0, h2 = 0.0;    // a rectangle's half extents along b1, b2
+  double radius = 0.0;          // a cap's radius (0: a rectangle)
+  double align = 0.0;           // |normal . dir| for the direction it was chosen for
+};
+
+// The face of a box or cylinder core whose outward normal is most aligned with dir (unit).
+inline FlatFace flat_face(const ConvexPiece& p, const Pose& x, const Vec3& dir) {
+  FlatFace f;
+  if (p.kind == ConvexPiece::Box) {
+    const Vec3 d = x.rotation.transpose() * dir;
+    const int m = largest_abs(d);
+    const double s = d[m] >= 0.0 ? 1.0 : -1.0;
+    const int a = (m + 1) % 3, b = (m + 2) % 3;
+    f.normal = s * x.rotation.col(m);
+    f.centre = x.position + (s * p.core_half_extents[m]) * x.rotation.col(m);
+    f.b1 = x.rotation.col(a);
+    f.b2 = x.rotation.col(b);
+    f.h1 = p.core_half_extents[a];
+    f.h2 = p.core_half_extents[b];
+    f.align = std::abs(d[m]);
+  } else {
+    const Vec3 axis = x.rotation.col(2);
+    const double ca = axis.dot(dir);
+    f.normal = (ca >= 0.0 ? 1.0 : -1.0) * axis;
+    f.centre = x.position + p.core_half_height * f.normal;
+    f.b1 = x.rotation.col(0);
+    f.b2 = x.rotation.col(1);
+    f.radius = p.core_radius;
+    f.align = std::abs(ca);
+  }
+  return f;
+}
+
+// Turns a cap's polygon so that its first vertex points along `toward` (its part in the
+// cap's plane; unchanged where that is zero). A cap's polygon turned with the contact's
+// geometry (the deepest direction, the other face's side) makes the patch as independent of
+// the cylinder's spin about its axis as a disc's is. Measured with the polygon fixed in the
+// cylinder: an undamped coin rocking on the floor through the bed's band took up spin from
+// the polygon's lopsided sliver of overlap and moved energy in and out of it, its total energy
+// (with the contact's elastic energy) wandering by 1e-9 J whatever the time step (16 sides;
+// 1e-11 J and falling with the step for 64 sides or for the turned 16).
+inline void orient_cap(FlatFace& f, const Vec3& toward) {
+  if (!(f.radius > 0.0)) return;
+  const Vec3 t = toward - toward.dot(f.normal) * f.normal;
+  const double len = t.norm();
+  if (!(len > 1e-12 * toward.norm())) return;
+  f.b1 = t / len;
+  f.b2 = f.normal.cross(f.b1);
+}
+
+// The face's outline in reference coordinates (o; eu, ev, e), in order: 4 corners or
+// kCapSides vertices. Returns their count.
+inline int face_outline(const FlatFace& f, const Vec3& o, const Vec3& eu, const Vec3& ev,
+                        const Vec3& e, PVert* out) {
+  auto ref = [&](const Vec3& y) {
+    const Vec3 d = y - o;
+    return PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+  };
+  if (f.radius > 0.0) {
+    for (int k = 0; k < kCapSides; ++k) {
+      const double phi = 2.0 * M_PI * k / kCapSides;
+      out[k] = ref(f.centre + f.radius * (std::cos(phi) * f.b1 + std::sin(phi) * f.b2));
+    }
+    return kCapSides;
+  }
+  out[0] = ref(f.centre + f.h1 * f.b1 + f.h2 * f.b2);
+  out[1] = ref(f.centre - f.h1 * f.b1 + f.h2 * f.b2);
+  out[2] = ref(f.centre - f.h1 * f.b1 - f.h2 * f.b2);
+  out[3] = ref(f.centre + f.h1 * f.b1 - f.h2 * f.b2);
+  return 4;
+}
+
+// Edge k of a cap of radius rc centred at the origin of its own (u, v), as the half-plane
+// cu u + cv v <= d.
+inline void cap_edge(double rc, int k, double& cu, double& cv, double& d) {
+  const double psi = 2.0 * M_PI * (k + 0.5) / kCapSides;
+  cu = std::cos(psi);
+  cv = std::sin(psi);
+  d = rc * std::cos(M_PI / kCapSides);
+}
+
+// The segment a -> b clipped to a cap's polygon (radius rc, in its own (u, v)); false if
+// nothing is left.
+inline bool clip_segment_to_cap(double rc, PVert& a, PVert& b) {
+  double t0 = 0.0, t1 = 1.0;
+  for (int k = 0; k < kCapSides; ++k) {
+    double cu, cv, d;
+    cap_edge(rc, k, cu, cv, d);
+    const double fa = cu * a.u + cv * a.v - d, fb = cu * b.u + cv * b.v - d;
+    if (fa > 0.0 && fb > 0.0) return false;
+    if (fa > 0.0) t0 = std::max(t0, fa / (fa - fb));
+    else if (fb > 0.0) t1 = std::min(t1, fa / (fa - fb));
+  }
+  if (!(t0 < t1)) return false;
+  const PVert a0 = a;
+  auto at = [&](double t) {
+    return PVert{a0.u + t * (b.u - a0.u), a0.v + t * (b.v - a0.v), a0.g + t * (b.g - a0.g)};
+  };
+  const PVert b0 = at(t1);
+  a = at(t0);
+  b = b0;
+  return true;
+}
+
+// The lowest generator of a cylinder core (pose x) seen from a reference face (o; eu, ev,
+// e): the side's points deepest along -e, at the rim angle of -e in the cylinder's frame,
+// in reference coordinates a -> b, and the far corner `other` that keeps line_part's fade
+// at 1 (a side has no second edge to switch to). False where the axis lies along e.
+inline bool lowest_generator(const ConvexPiece& p, const Pose& x, const Vec3& o, const Vec3& eu,
+                             const Vec3& ev, const Vec3& e, PVert& a, PVert& b, PVert& other,
+                             double& slope) {
+  const Vec3 dl = x.rotation.transpose() * (-e);
+  const double rho = std::hypot(dl.x(), dl.y());
+  if (!(rho > 0.0)) return false;
+  const Vec3 foot(p.core_radius * dl.x() / rho, p.core_radius * dl.y() / rho, 0.0);
+  auto ref = [&](const Vec3& y) {
+    const Vec3 d = y - o;
+    return PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+  };
+  a = ref(x.position + x.rotation * (foot - p.core_half_height * Vec3::UnitZ()));
+  b = ref(x.position + x.rotation * (foot + p.core_half_height * Vec3::UnitZ()));
+  const double run = std::hypot(b.u - a.u, b.v - a.v);
+  if (!(run > 0.0)) return false;
+  slope = std::abs(b.g - a.g) / run;
+  other = a.g <= b.g ? a : b;
+  other.g += 1.0;  // 1 m up: the rises' ratio stays about 0
+  return true;
+}
+
+}  // namespace patch_detail
+
+// A cylinder core (p: radius, half height along its local z, crust; pose x) in contact
+// c with a plane (point q, unit normal nrm out of the wall): GJK's point contact there is the
+// support point, a point of the rim, which for a cap or a side lying flat is any of a circle
+// or a line of points. Measured before: a coin (27.07 x 3 mm) dropped 0.05 rad from flat
+// spun for ever on its rim point at 2.3e-2 rad/s (a point has no twisting resistance), and
+// a 6 x 20 mm cylinder dropped on its side rocked from one end's rim point to the other's,
+// still at 1.5e-7 m/s after 3 s. So, as for a box's face (box_plane_patch):
+//  - a cap within 0.2 rad of the plane is a bed over the cap (kCapSides sides), blended with
+//    the point rule by the same weights of its alignment and tilt (bed_weight);
+//  - a side whose axis lies within 2e-3 rad of the plane is a line bed along its lowest
+//    generator (incident_line_bed's law: U = (k_n / 2 l) int p+^2 ds, l its length), blended
+//    with the point rule by the generator's slope;
+//  - otherwise (a coin standing or rolling on its rim) the point rule: the rim point moves
+//    continuously with the pose there.
+// Returns the elastic energy per unit k_n (apply_patch's; the point rule's delta^2 / 2).
+inline double cylinder_plane_patch(const ConvexPiece& p, const Pose& x, const Vec3& q, const Vec3& nrm,
+                                 CrustContact& c) {
+  using namespace patch_detail;
+  c.patch = true;
+  c.ref_b = 1;  // the plane is the reference: the blend torque acts on the cylinder
+  const double r = p.crust, point_energy = 0.5 * c.delta * c.delta;
+  const Vec3 t = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 eu = nrm.cross(t).normalized();
+  const Vec3 ev = nrm.cross(eu);
+  const Vec3 o = x.position - (x.position - q).dot(nrm) * nrm;
+  FlatFace cap = flat_face(p, x, -nrm);  // the cap facing the plane
+  orient_cap(cap, -nrm);
+  if (cap.align > kPatchCosNone) {
+    const double w_face = smoothstep01((cap.align - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
+    const double s_faces = nrm.cross(cap.normal).norm();
+    const double wd = w_face * bed_weight(s_faces);
+    const bool need_area = wd > 0.0, need_p = w_face - wd > 0.0;
+    PVert outline[kCapSides];
+    face_outline(cap, o, eu, ev, nrm, outline);
+    PatchSums sums;
+    polygon_patch_add<kCapSides + 2>(0.0, 0.0, 0.0, 0.0, false, outline, kCapSides, r, need_area,
+                                     need_p, sums);
+    PatchGeometry g;
+    if (!face_patch_finish(sums, o, eu, ev, nrm, r, 0.0, r, g, need_area, need_p)) return point_energy;
+    const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(nrm, cap.normal, s_faces, w_face);
+    return apply_patch(g, LinePart{}, 1.0, w_face, wd, dwd, c);
+  }
+  if (!(cap.align < kBedSinNone)) return point_energy;
+  PVert a, b, other;
+  double slope;
+  if (!lowest_generator(p, x, o, eu, ev, nrm, a, b, other, slope)) return point_energy;
+  LineSums ls;
+  line_add(a, b, 0.0, 0.0, 0.0, 0.0, false, r, ls);
+  const LinePart line = line_part(ls, ls.len, slope, a, b, other, o, eu, ev, nrm, r, 0.0, r);
+  if (!(line.w > 0.0)) return point_energy;
+  PatchGeometry none;
+  none.area = 1.0;  // no bed (weight 0): its energy term is 0, not 0 / 0
+  return apply_patch(none, line, 1.0, 0.0, 0.0, Vec3::Zero(), c);
+}
+
+// Two pieces in contact c (GJK's: normal from B to A, overlap, point), one a cylinder
+// core and the other a cylinder or a box core: the patch of their flat faces, as
+// box_box_patch gives two boxes. Measured before: a coin on a coin stayed on point
+// contacts, and a 30-coin column still moved at 5e-5 m/s (0.05 rad/s) after 1 s.
+// The reference face is the face of either core best aligned with the normal: a box's face
+// (a rectangle) or a cylinder's cap (kCapSides sides). Beyond 0.2 rad of the normal
+// neither is aligned and GJK's point contact stays (a coin on its rim: the rim point
+// moves continuously with the pose). The incident piece, seen from the reference face:
+//  - a box: its face most opposed to the reference normal, the bed of their overlap and
+//    the line bed of its deepest edge, with box_box_patch's weights;
+//  - a cylinder whose axis is nearer the reference normal than the plane: its cap, the
+//    bed of the overlap (no line bed: its rim's deepest point is the point rule's, and it
+//    moves continuously);
+//  - a cylinder lying on the face (axis within 2e-3 rad of its plane): the line bed of its
+//    lowest generator over the face.
+// The two views are not blended where a box's face and a cap tie for the reference (as
+// box_box_patch's are): the line bed belongs to the box's edge on a cap or to a generator,
+// and the faces of a cap and a box tie only as both lie flat, where the beds agree.
+inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const ConvexPiece& pb,
+                             const Pose& xb, CrustContact& c) {
+  using namespace patch_detail;
+  c.patch = true;
+  const Vec3& n = c.normal;
+  const FlatFace fa = flat_face(pa, xa, -n), fb = flat_face(pb, xb, n);
+  const bool ref_b = fb.align >= fa.align;
+  FlatFace rf = ref_b ? fb : fa;
+  if (!(rf.align > kPatchCosNone)) return;
+  orient_cap(rf, c.point - rf.centre);
+  const ConvexPiece& pi = ref_b ? pa : pb;
+  const Pose& xi = ref_b ? xa : xb;
+  const double crust_ref = ref_b ? pb.crust : pa.crust, crust_inc = ref_b ? pa.crust : pb.crust;
+  const double reach = pa.crust + pb.crust;
+  const Vec3 e = rf.normal, o = rf.centre, eu = rf.b1, ev = rf.b2;
+  c.ref_b = ref_b ? 1 : 0;
+  const double w_face = smoothstep01((rf.align - kPatchCosNone) / (kPatchCosFull - kPatchCosNone));
+  const bool ref_cap = rf.radius > 0.0;
+
+  // The incident's deepest line (a box face's deepest edge, a cylinder's lowest
+  // generator) over the reference face: its line bed.
+  auto line_over_face = [&](PVert a, PVert b, const PVert& other, double slope) {
+    LineSums ls;
+    if (ref_cap) {
+      if (clip_segment_to_cap(rf.radius, a, b)) line_add(a, b, 0.0, 0.0, 0.0, 0.0, false, reach, ls);
+    } else {
+      line_add(a, b, -rf.h1, rf.h1, -rf.h2, rf.h2, true, reach, ls);
+    }
+    return line_part(ls, ls.len, slope, a, b, other, o, eu, ev, e, reach, crust_ref, crust_inc);
+  };
+
+  FlatFace inc = flat_face(pi, xi, -e);
+  orient_cap(inc, -e);
+  if (pi.kind == ConvexPiece::Cylinder && inc.align < 0.5) {
+    // A cylinder on its side: the line bed of its lowest generator where it lies level.
+    if (!(inc.align < kBedSinNone)) return;
+    PVert a, b, other;
+    double slope;
+    if (!lowest_generator(pi, xi, o, eu, ev, e, a, b, other, slope)) return;
+    const LinePart line = line_over_face(a, b, other, slope);
+    if (!(line.w > 0.0)) return;
+    PatchGeometry none;
+    none.area = 1.0;  // no bed (weight 0): its energy term is 0, not 0 / 0
+    apply_patch(none, line, w_face, w_face, 0.0, Vec3::Zero(), c);
+    return;
+  }
+  // A face (a box's, or a cap) over the reference face: the bed of their overlap.
+  const double s_faces = e.cross(inc.normal).norm();
+  const double wd = w_face * bed_weight(s_faces);
+  const bool need_area = wd > 0.0, need_p = w_face - wd > 0.0;
+  PVert outline[kCapSides];
+  const int nv = face_outline(inc, o, eu, ev, e, outline);
+  // Three well-spread corners of the incident face for its plane (polygon_patch_add).
+  const PVert plane3[3] = {outline[0], outline[nv / 4], outline[nv - nv / 4]};
+  PatchSums sums;
+  if (ref_cap) {
+    PolyN<2 * kCapSides + 2> pa_, pb_;
+    pa_.n = nv;
+    for (int i = 0; i < nv; ++i) pa_.p[i] = outline[i];
+    auto* cur = &pa_;
+    auto* nxt = &pb_;
+    for (int k = 0; k < kCapSides && cur->n > 0; ++k) {
+      double cu, cv, d;
+      cap_edge(rf.radius, k, cu, cv, d);
+      clip(*cur, *nxt, [cu, cv, d](const PVert& q) { return cu * q.u + cv * q.v - d; });
+      std::swap(cur, nxt);
+    }
+    polygon_patch_add<2 * kCapSides + 2>(0.0, 0.0, 0.0, 0.0, false, cur->p.data(), cur->n, reach,
+                                         need_area, need_p, sums, plane3);
+  } else {
+    polygon_patch_add<kCapSides + 6>(-rf.h1, rf.h1, -rf.h2, rf.h2, true, outline, nv, reach,
+                                     need_area, need_p, sums, plane3);
+  }
+  LinePart line;
+  if (pi.kind == ConvexPiece::Box && w_face - wd > 0.0) {
+    RefQuad q;
+    for (int i = 0; i < 4; ++i) q[i] = outline[i];
+    PVert ea, eb, other;
+    const double slope = deepest_edge(q, ea, eb, &other);
+    line = line_over_face(ea, eb, other, slope);
+  }
+  PatchGeometry g;
+  if (!face_patch_finish(sums, o, eu, ev, e, reach, crust_ref, crust_inc, g, need_area, need_p)) {
+    if (!(line.w > 0.0)) return;  // the point contact stays
+    g = PatchGeometry{};
+    g.area = 1.0;
+    apply_patch(g, line, w_face, w_face, 0.0, Vec3::Zero(), c);
+    return;
+  }
+  const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.normal, s_faces, w_face);
+  apply_patch(g, line, w_face, w_face, wd, dwd, c);
 }
 
 }  // namespace tangle

@@ -64,6 +64,8 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
     box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
                   pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
                   pb.has_face_split ? pb.face_split.data() : nullptr);
+  else if (patch && c.status == ContactStatus::Contact && round_patch_pair(pa, pb))
+    round_pair_patch(pa.shape, xa, pb.shape, xb, c);
   return c;
 }
 

@@ -115,6 +115,12 @@ inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, 
   return false;
 }
 
+// A cylinder and a cylinder or a box: their flat faces get a patch (round_pair_patch).
+inline bool round_patch_pair(const Piece& pa, const Piece& pb) {
+  auto flat = [](const Piece& p) { return p.kind == PieceKind::Box || p.kind == PieceKind::Cylinder; };
+  return (pa.kind == PieceKind::Cylinder || pb.kind == PieceKind::Cylinder) && flat(pa) && flat(pb);
+}
+
 // Piece pair, past piece_pair_culled (not a sphere pair); in narrow_phase.cpp, out of
 // line by construction.
 CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb,
@@ -211,6 +217,8 @@ inline CrustContact wall_contact(const Piece& p, const Pose& x, const Wall& w, c
     if (patch && p.kind == PieceKind::Box)
       box_plane_patch(p.shape.core_half_extents, x, p.shape.crust, w.point, w.normal, c,
                       p.has_face_split ? p.face_split.data() : nullptr);
+    else if (patch && p.kind == PieceKind::Cylinder)
+      cylinder_plane_patch(p.shape, x, w.point, w.normal, c);
     return c;
   }
   if (wall_proximity(w, x.position).distance >= p.radius) return c;

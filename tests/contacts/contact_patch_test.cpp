@@ -499,6 +499,37 @@ TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
   EXPECT_LT(worst, 3e-11);
 }
 
+TEST(ContactPatch, ElasticBarRockingInTheBedBandConservesEnergyEitherWayUp) {
+  // The bar tilted by 1.5e-3 rad (the bed's band: bed and line bed blended by the face's
+  // tilt, with the weight's torque) and let fall on the floor, the right way up and upside
+  // down (turned by pi about its long axis: its +z face down, which winds the other way in
+  // the plane's axes). Measured before the bed's energy took the size of its fan sum
+  // (face_patch_finish): upside down, E - E0 rose by 2.7e-10, 2.0e-10 and 2.0e-10 J at dt,
+  // dt / 2 and dt / 4 (the weight's torque pushing the wrong way); the right way up
+  // 1.4e-11 J at dt and nothing at dt / 2. Now the same either way up. Bound 5e-11 J.
+  omp_set_num_threads(1);
+  for (bool upside_down : {false, true}) {
+    System sys = elastic_arms_on_the_floor();
+    const Quat q = Quat(Eigen::AngleAxisd(1.5e-3, Vec3(1, 0.3, 0).normalized())) *
+                   (upside_down ? Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX())) : Quat::Identity());
+    const Vec3 h(0.0135, 0.001, 0.0015);
+    double low = 0.0;
+    for (int k = 0; k < 8; ++k)
+      low = std::max(low, -(q * Vec3((k & 1) ? h.x() : -h.x(), (k & 2) ? h.y() : -h.y(),
+                                     (k & 4) ? h.z() : -h.z())).z());
+    sys.store.add(0, Vec3(0.0, 0.0, low + 1e-8), q);
+    sys.prepare();
+    const double e0 = energy(sys);
+    double worst = 0.0;
+    while (sys.time < 0.02) {
+      sys.step();
+      worst = std::max(worst, energy(sys) - e0);
+    }
+    std::printf("bar %s in the bed band: energy rise <= %.3e J\n", upside_down ? "upside down" : "upright", worst);
+    EXPECT_LT(worst, 5e-11) << (upside_down ? "upside down" : "upright");
+  }
+}
+
 TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
   // The box-box patch's blends through the bands, in the force loop (system.cpp: the
   // blend's torque on the incident core, its opposite on the reference core): a bar laid

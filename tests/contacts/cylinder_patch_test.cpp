@@ -1,0 +1,255 @@
+// Flat contacts of cylinder pieces (contact_patch.hpp: cylinder_plane_patch,
+// round_pair_patch): a cap lying on the floor, on a cap or on a box's face is a bed, and a
+// side lying on the floor or on a face a line bed, as a box's face and edge are. Without
+// them a coin's flat cap touched at one rim point (the support point): it spun on it for
+// ever, and a cylinder on its side rocked from one end's rim to the other's.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+
+#include "contacts/narrow_phase.hpp"
+#include "solver/scenes.hpp"
+#include "support/floor.hpp"
+#include "support/probe_system.hpp"
+
+namespace tangle {
+namespace {
+
+constexpr double kKn = 4.5e5;  // Table I's k_n (table1_material) [N/m]
+
+// The paper's coin (Fig. 17): the cross's thickness (3 mm) and circumscribed diameter.
+ParticleType coin_type() {
+  const double r = 0.5 * std::hypot(0.027, 0.002), h = 0.003;
+  return make_composite_type("coin", {cylinder_piece(r, 0.5 * h, default_crust(h))}, 770.0);
+}
+
+// A rod, 6 mm across and 20 mm long.
+ParticleType rod_type() {
+  return make_composite_type("rod", {cylinder_piece(0.003, 0.01, default_crust(0.006))}, 770.0);
+}
+
+// One body of type t on the floor z = 0 (Table I's materials), without gravity unless asked.
+System on_the_floor(const ParticleType& t, const Vec3& at, const Quat& q, bool gravity,
+                    ContactModel model = ContactModel::Patch) {
+  System sys;
+  use_paper_crosses(sys);
+  sys.types = {t};
+  test::floor_only(sys);
+  sys.params.contact_model = model;
+  if (!gravity) {
+    sys.params.gravity = Vec3::Zero();
+    sys.params.allow_large_dt = true;
+  }
+  sys.store.add(0, at, q);
+  sys.prepare();
+  return sys;
+}
+
+// Steps until the body rests (mean speed below 1e-8 m/s and spin below 1e-6 rad/s over
+// 0.05 s) or t_max; returns the time it came to rest, -1 if it did not.
+double time_to_rest(System& sys, double t_max) {
+  double since = -1.0;
+  while (sys.time < t_max) {
+    for (int k = 0; k < 400; ++k) sys.step();
+    const Diagnostics d = sys.diagnostics();
+    if (d.mean_speed < 1e-8 && d.mean_omega < 1e-6) {
+      if (since < 0.0) since = sys.time;
+      if (sys.time - since >= 0.05) return since;
+    } else {
+      since = -1.0;
+    }
+  }
+  return -1.0;
+}
+
+TEST(CylinderPatch, CapFlatOnTheFloorFeelsKnDeltaAtItsCentre) {
+  // A coin lying flat, sunk delta into the floor, turned any way about its axis: the bed of
+  // its cap gives k_n delta at the cap's centre (no torque), with the polygon's isotropic
+  // second moment. The paper's point law (ContactModel::Point) takes the rim point that
+  // the support mapping returns: the same force, off the centre by the radius.
+  const ParticleType coin = coin_type();
+  const double h = 0.0015, delta = 2e-6, kn_delta = kKn * delta;
+  const double rc = coin.pieces[0].shape.core_radius;
+  // Exactly flat the support point is the cap's centre; tilted by a hair (1e-9 rad, a
+  // change of 1.3e-11 m across the cap) it is a rim point.
+  for (double turn : {0.0, 0.1, 0.7})
+    for (double tilt : {0.0, 1e-9}) {
+      const Quat q = Quat(Eigen::AngleAxisd(tilt, Vec3::UnitX())) * Quat(Eigen::AngleAxisd(turn, Vec3::UnitZ()));
+      const System patch = on_the_floor(coin, Vec3(0.01, -0.02, h - delta), q, false);
+      EXPECT_NEAR(patch.store.f[0].z(), kn_delta, 1e-6 * kn_delta) << turn;
+      // The bed's centroid moves by J tilt / delta (2.3e-8 m here): 2e-6 of the radius.
+      EXPECT_LT(patch.store.t[0].norm(), 1e-5 * kn_delta * rc) << turn;
+      // The point law's rim point lies deeper by rc sin(tilt): 6.7e-6 of delta.
+      const System point = on_the_floor(coin, Vec3(0.01, -0.02, h - delta), q, false, ContactModel::Point);
+      EXPECT_NEAR(point.store.f[0].z(), kn_delta, 1e-5 * kn_delta) << turn;
+      if (tilt > 0.0) EXPECT_GT(point.store.t[0].norm(), 0.9 * kn_delta * rc) << turn;
+    }
+}
+
+TEST(CylinderPatch, SideOnTheFloorFeelsItsLine) {
+  // A rod lying on its side, sunk delta at its middle and sloped by s along its length
+  // (below 1e-3 rad: the line bed takes all): U = (k_n / 2 l) int p^2 ds over the lowest
+  // generator gives k_n times the mean overlap (delta) at the p-weighted centroid, a
+  // distance s l^2 / (12 delta) from the middle towards the deeper end; level, at the
+  // middle, no torque. The point rule takes the deeper end's rim point.
+  const ParticleType rod = rod_type();
+  const Piece& p = rod.pieces[0];
+  const double r = 0.003, delta = 2e-6, rc = p.shape.core_radius;
+  const double l = 2.0 * p.shape.core_half_height;
+  for (double slope : {0.0, 2e-5, 1e-4}) {
+    const Quat q = Quat(Eigen::AngleAxisd(slope, Vec3::UnitY())) * Quat(Eigen::AngleAxisd(0.5 * M_PI, Vec3::UnitY()));
+    const System sys = on_the_floor(rod, Vec3(0.0, 0.0, r - delta), q, false);
+    // Turned about its centre, the generator's middle rises by rc (1 - cos(slope)).
+    const double kn_delta = kKn * (delta - rc * (1.0 - std::cos(slope)));
+    EXPECT_NEAR(sys.store.f[0].z(), kn_delta, 1e-9 * kn_delta) << slope;
+    // Turned by +slope about y, the +x end is the deeper: the point lies at +offset along
+    // x, and the torque about y is -F offset.
+    const double offset = slope * l * l / (12.0 * delta);
+    const double lever = -sys.store.t[0].y() / sys.store.f[0].z();
+    EXPECT_NEAR(lever, offset, 1e-6 * l + 1e-3 * offset) << slope;
+  }
+}
+
+TEST(CylinderPatch, CoinDroppedOnTheFloorComesToRestFlat) {
+  // Measured before: dropped 0.05 rad from flat it spun on its rim point at 2.3e-2 rad/s
+  // for as long as it was run.
+  const ParticleType coin = coin_type();
+  const double r = 0.5 * std::hypot(0.027, 0.002), h = 0.003;
+  omp_set_num_threads(1);
+  for (double tilt : {0.05, 0.3, 1.0}) {
+    const Quat q(Eigen::AngleAxisd(tilt, Vec3(1.0, 0.3, 0.0).normalized()));
+    System sys = on_the_floor(coin, Vec3(0.0, 0.0, r * std::sin(tilt) + 0.5 * h * std::cos(tilt) + 0.002),
+                              q, true);
+    const double t_rest = time_to_rest(sys, 1.0);
+    EXPECT_GT(t_rest, 0.0) << tilt;
+    const Vec3 axis = sys.store.q[0] * Vec3::UnitZ();
+    EXPECT_GT(std::abs(axis.z()), 1.0 - 1e-9) << tilt;
+    std::printf("coin dropped %.2f rad from flat: at rest after %.3f s\n", tilt, t_rest);
+  }
+}
+
+TEST(CylinderPatch, RodDroppedOnItsSideComesToRest) {
+  // Measured before: it rocked from one end's rim point to the other's, 1.5e-7 m/s at 3 s.
+  const ParticleType rod = rod_type();
+  omp_set_num_threads(1);
+  const Quat q = Quat(Eigen::AngleAxisd(0.05, Vec3::UnitZ())) * Quat(Eigen::AngleAxisd(0.5 * M_PI + 0.05, Vec3::UnitX()));
+  System sys = on_the_floor(rod, Vec3(0.0, 0.0, 0.006), q, true);
+  const double t_rest = time_to_rest(sys, 1.0);
+  EXPECT_GT(t_rest, 0.0);
+  const Vec3 axis = sys.store.q[0] * Vec3::UnitZ();
+  EXPECT_LT(std::abs(axis.z()), 1e-9);
+  std::printf("rod dropped on its side: at rest after %.3f s\n", t_rest);
+}
+
+TEST(CylinderPatch, CapOnACapAndOnABoxFeelKnDelta) {
+  // A coin lying on a coin (off centre, turned), a box face down on a coin, and a coin on
+  // a box: the bed of the overlap gives k_n delta whatever the overlap's area, at its
+  // centroid; the point law takes one rim point or corner.
+  const ParticleType coin = coin_type();
+  const ParticleType slab =
+      make_composite_type("slab", {box_piece(Vec3(0.006, 0.004, 0.0015), default_crust(0.003))}, 770.0);
+  const double delta = 2e-6, kn_delta = kKn * delta, h = 0.0015;
+  struct Case {
+    const ParticleType *base, *probe;
+    Vec3 at;
+    double turn;
+  };
+  const Case cases[] = {{&coin, &coin, Vec3(0.004, -0.003, 2 * h - delta), 0.3},
+                        {&coin, &coin, Vec3(0.02, 0.0, 2 * h - delta), 0.0},
+                        {&coin, &slab, Vec3(0.005, 0.002, 2 * h - delta), 0.4},
+                        {&slab, &coin, Vec3(0.003, 0.001, 2 * h - delta), 0.2}};
+  for (const Case& c : cases) {
+    const System sys = test::probe_system(*c.base, *c.probe, c.at, Quat(Eigen::AngleAxisd(c.turn, Vec3::UnitZ())));
+    const std::size_t j = sys.store.index_of_id[1];
+    EXPECT_NEAR(sys.store.f[j].z(), kn_delta, 1e-6 * kn_delta) << c.base->name << " under " << c.probe->name;
+    EXPECT_NEAR(sys.store.f[j].x(), 0.0, 1e-9 * kn_delta);
+    EXPECT_NEAR(sys.store.f[j].y(), 0.0, 1e-9 * kn_delta);
+    EXPECT_EQ(sys.contacts.active_pair_count(), 1u);
+  }
+}
+
+TEST(CylinderPatch, CoinsStackedComeToRest) {
+  // A coin dropped on a coin lying on the floor. Measured before (point contacts):
+  // still at 2.9e-5 m/s and 3.2e-2 rad/s after 3 s.
+  const ParticleType coin = coin_type();
+  const double r = 0.5 * std::hypot(0.027, 0.002), h = 0.003;
+  omp_set_num_threads(1);
+  for (double tilt : {0.02, 0.05}) {
+    System sys;
+    use_paper_crosses(sys);
+    sys.types = {coin};
+    test::floor_only(sys);
+    const double z0 = r * std::sin(tilt) + 0.5 * h * std::cos(tilt) + 0.002;
+    sys.store.add(0, Vec3::Zero(), Quat(Eigen::AngleAxisd(tilt, Vec3(1.0, 0.3, 0.0).normalized())));
+    sys.store.x[0].z() = z0;
+    sys.store.add(0, Vec3(0.005, 0.002, z0 + 2.0 * (r * std::sin(tilt) + h) + 0.002),
+                  Quat(Eigen::AngleAxisd(tilt, Vec3(0.2, 1.0, 0.0).normalized())));
+    sys.prepare();
+    const double t_rest = time_to_rest(sys, 2.0);
+    EXPECT_GT(t_rest, 0.0) << tilt;
+    EXPECT_GT(sys.diagnostics().contacts, 0u) << tilt;
+    std::printf("coin dropped on a coin, tilted %.2f rad: at rest after %.3f s\n", tilt, t_rest);
+  }
+}
+
+// Total energy of the bodies: kinetic (both parts) and gravitational.
+double energy(const System& s) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < s.store.size(); ++i) {
+    const ParticleType& t = s.types[s.store.type[i]];
+    const Vec3 wb = s.store.q[i].conjugate() * s.store.w[i];
+    e += 0.5 * t.mass * s.store.v[i].squaredNorm() + 0.5 * wb.dot(t.inertia.cwiseProduct(wb)) -
+         t.mass * s.params.gravity.dot(s.store.x[i]);
+  }
+  return e;
+}
+
+TEST(CylinderPatch, ElasticCoinRockingOnTheFloorConservesEnergy) {
+  // Without damping or friction the contact's force derives from a potential: a coin laid
+  // on the floor tilted by up to 1.5e-3 rad (into the bed's band, where the bed and the
+  // point rule are blended by the tilt) rocks and hops, and its total energy (kinetic,
+  // gravitational and the contact's elastic, cylinder_plane_patch's) does not rise. Its
+  // rocking holds 2.6e-7 J. Measured: rises of at most 4e-11 J (the time step's error,
+  // falling with it); 1.5e-9 J, whatever the step, with the cap's polygon fixed in the
+  // coin (it took up spin from its lopsided sliver of overlap) or with the bed's energy
+  // signed by the polygon's winding (face_patch_finish). The paper's point law (the rim
+  // point jumping across the coin as the tilt passes level): 1e-8 to 6e-8 J. Bound 1e-10 J.
+  omp_set_num_threads(1);
+  const ParticleType coin = coin_type();
+  const Piece& piece = coin.pieces[0];
+  for (double tilt : {1e-6, 7e-4, 1.5e-3}) {
+    System sys;
+    use_paper_crosses(sys);
+    sys.types = {coin};
+    MaterialSpec m = table1_material(0.0);
+    m.en = 0.999999;
+    m.kt = 0.0;
+    m.gamma_t = 0.0;
+    sys.particle_particle = m;
+    sys.particle_wall = m;
+    test::floor_only(sys);
+    const double rc = coin.pieces[0].shape.core_radius;
+    sys.store.add(0, Vec3(0.0, 0.0, 0.0015 + rc * std::sin(tilt) + 1e-8),
+                  Quat(Eigen::AngleAxisd(tilt, Vec3(1.0, 0.3, 0.0).normalized())));
+    sys.prepare();
+    auto elastic = [&] {
+      NarrowStats st;
+      const Pose x{sys.store.x[0], sys.store.q[0].toRotationMatrix()};
+      CrustContact c = wall_contact(piece, x, sys.walls[0], make_box(Vec3(0, 1, 1), 0.0), Pose{}, st, false);
+      if (c.status != ContactStatus::Contact) return 0.0;
+      return kKn * cylinder_plane_patch(piece.shape, x, sys.walls[0].point, sys.walls[0].normal, c);
+    };
+    const double e0 = energy(sys) + elastic();
+    double worst = 0.0;
+    while (sys.time < 0.02) {
+      sys.step();
+      worst = std::max(worst, energy(sys) + elastic() - e0);
+    }
+    std::printf("elastic coin tilted %.1e rad: energy rise <= %.3e J\n", tilt, worst);
+    EXPECT_LT(worst, 1e-10) << tilt;
+  }
+}
+
+}  // namespace
+}  // namespace tangle
