@@ -7,6 +7,7 @@
 
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
+#include "support/body_energy.hpp"
 
 namespace tangle {
 namespace {
@@ -451,29 +452,13 @@ TEST(ContactPatch, ReferenceSwitchDoesNoWorkAroundALoop) {
   }
 }
 
-// Total energy of the bodies: kinetic (both parts) and gravitational.
-double energy(const System& s) {
-  double e = 0.0;
-  for (std::size_t i = 0; i < s.store.size(); ++i) {
-    const ParticleType& t = s.types[s.store.type[i]];
-    const Vec3 wb = s.store.q[i].conjugate() * s.store.w[i];
-    e += 0.5 * t.mass * s.store.v[i].squaredNorm() + 0.5 * wb.dot(t.inertia.cwiseProduct(wb)) -
-         t.mass * s.params.gravity.dot(s.store.x[i]);
-  }
-  return e;
-}
 
 // Single arms (27 x 2 x 3 mm bars) on the floor with no damping and no friction.
 System elastic_arms_on_the_floor() {
   System sys;
   use_paper_crosses(sys);
   sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
-  MaterialSpec m = table1_material(0.0);
-  m.en = 0.999999;
-  m.kt = 0.0;
-  m.gamma_t = 0.0;
-  sys.particle_particle = m;
-  sys.particle_wall = m;
+  sys.particle_particle = sys.particle_wall = test::elastic_frictionless();
   sys.walls.push_back(floor_wall());
   return sys;
 }
@@ -490,12 +475,7 @@ TEST(ContactPatch, ElasticBarRockingOnTheFloorConservesEnergy) {
                  Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()));
   sys.store.add(0, Vec3(0.02, 0.02, 0.0015 - 5.2e-9 + 1e-8), q);
   sys.prepare();
-  const double e0 = energy(sys);
-  double worst = 0.0;
-  while (sys.time < 0.02) {
-    sys.step();
-    worst = std::max(worst, energy(sys) - e0);
-  }
+  const double worst = test::max_energy_rise(sys, 0.02);
   EXPECT_LT(worst, 3e-11);
 }
 
@@ -519,12 +499,7 @@ TEST(ContactPatch, ElasticBarRockingInTheBedBandConservesEnergyEitherWayUp) {
                                      (k & 4) ? h.z() : -h.z())).z());
     sys.store.add(0, Vec3(0.0, 0.0, low + 1e-8), q);
     sys.prepare();
-    const double e0 = energy(sys);
-    double worst = 0.0;
-    while (sys.time < 0.02) {
-      sys.step();
-      worst = std::max(worst, energy(sys) - e0);
-    }
+    const double worst = test::max_energy_rise(sys, 0.02);
     std::printf("bar %s in the bed band: energy rise <= %.3e J\n", upside_down ? "upside down" : "upright", worst);
     EXPECT_LT(worst, 5e-11) << (upside_down ? "upside down" : "upright");
   }
@@ -559,12 +534,12 @@ TEST(ContactPatch, ElasticBarRockingOnABarConservesEnergy) {
                                   (k & 4) ? h.z() : -h.z())).z());
   sys.store.add(0, Vec3(0.02, 0.02, 0.003 - low + 1e-7), q);
   sys.prepare();
-  const double e0 = energy(sys);
+  const double e0 = test::body_energy(sys);
   double worst = 0.0;
   std::size_t steps_touching = 0;
   while (sys.time < 0.01) {
     sys.step();
-    worst = std::max(worst, energy(sys) - e0);
+    worst = std::max(worst, test::body_energy(sys) - e0);
     steps_touching += sys.diagnostics().contacts > 0;
   }
   std::printf("bar on a bar: energy rise <= %.3e J, the bars touching in %zu of %llu steps\n",

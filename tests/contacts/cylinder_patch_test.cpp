@@ -10,6 +10,7 @@
 
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
+#include "support/body_energy.hpp"
 #include "support/floor.hpp"
 #include "support/probe_system.hpp"
 
@@ -193,18 +194,6 @@ TEST(CylinderPatch, CoinsStackedComeToRest) {
   }
 }
 
-// Total energy of the bodies: kinetic (both parts) and gravitational.
-double energy(const System& s) {
-  double e = 0.0;
-  for (std::size_t i = 0; i < s.store.size(); ++i) {
-    const ParticleType& t = s.types[s.store.type[i]];
-    const Vec3 wb = s.store.q[i].conjugate() * s.store.w[i];
-    e += 0.5 * t.mass * s.store.v[i].squaredNorm() + 0.5 * wb.dot(t.inertia.cwiseProduct(wb)) -
-         t.mass * s.params.gravity.dot(s.store.x[i]);
-  }
-  return e;
-}
-
 TEST(CylinderPatch, ElasticCoinRockingOnTheFloorConservesEnergy) {
   // Without damping or friction the contact's force derives from a potential: a coin laid
   // on the floor tilted by up to 1.5e-3 rad (into the bed's band, where the bed and the
@@ -222,12 +211,7 @@ TEST(CylinderPatch, ElasticCoinRockingOnTheFloorConservesEnergy) {
     System sys;
     use_paper_crosses(sys);
     sys.types = {coin};
-    MaterialSpec m = table1_material(0.0);
-    m.en = 0.999999;
-    m.kt = 0.0;
-    m.gamma_t = 0.0;
-    sys.particle_particle = m;
-    sys.particle_wall = m;
+    sys.particle_particle = sys.particle_wall = test::elastic_frictionless();
     test::floor_only(sys);
     const double rc = coin.pieces[0].shape.core_radius;
     sys.store.add(0, Vec3(0.0, 0.0, 0.0015 + rc * std::sin(tilt) + 1e-8),
@@ -240,12 +224,7 @@ TEST(CylinderPatch, ElasticCoinRockingOnTheFloorConservesEnergy) {
       if (c.status != ContactStatus::Contact) return 0.0;
       return kKn * cylinder_plane_patch(piece.shape, x, sys.walls[0].point, sys.walls[0].normal, c);
     };
-    const double e0 = energy(sys) + elastic();
-    double worst = 0.0;
-    while (sys.time < 0.02) {
-      sys.step();
-      worst = std::max(worst, energy(sys) + elastic() - e0);
-    }
+    const double worst = test::max_energy_rise(sys, 0.02, elastic);
     std::printf("elastic coin tilted %.1e rad: energy rise <= %.3e J\n", tilt, worst);
     EXPECT_LT(worst, 1e-10) << tilt;
   }
