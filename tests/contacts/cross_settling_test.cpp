@@ -208,9 +208,9 @@ t_max = 5.0
 // took its size (face_patch_finish): two crosses lying face on face (ids 24 and 25, arms
 // crossing at 30 degrees, the bed taking all) keep a limit cycle of period 2.25 s at up to
 // 1.1e-7 m/s mean, their arm pair's bed doing +1.8e-11 J of work per cycle against the
-// pile's damping: an open defect, not yet found, in how the plane's one bed combines the
-// pair's rows (one arm pair's bed alone does no net work around loops; issue 3,
-// docs/validation.md, "The bed's energy and its sign"). Seeds 2 to 14 rest.
+// pile's damping (its normal force): an open defect of the plane's one bed, whose energy
+// depends on sliding through the union's area while it has no tangential elastic force
+// (issue 3, docs/validation.md, "The bed's energy and its sign"). Seeds 2 to 14 rest.
 INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(2, 3, 4));
 }  // namespace
 }  // namespace tangle
