@@ -5,6 +5,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <numeric>
 #include <random>
@@ -152,6 +153,38 @@ TEST(Determinism, PointModelCrossesSameBitsForThreads) {
   const StateById one = run_steps(start, 1, 500);
   EXPECT_EQ(bit_differences(one, run_steps(start, 2, 500)), 0u);
   EXPECT_GT(bit_differences(one, run_steps(cross_start(), 1, 500)), 20u);
+}
+
+TEST(Determinism, CoinsAndCrossesSameBitsForThreadsAndStorageOrder) {
+  // The cylinders' flat contacts (contact_patch.hpp: cylinder_plane_patch, round_pair_patch):
+  // four stacks of ten coins (Fig. 17's), tilted by up to 1e-3 rad and shaken at up to
+  // 0.02 m/s, 50 um apart, falling onto the floor and onto each other, and 20 crosses dropped on top of
+  // them: caps on the floor, on caps and on the crosses' arms. The same bits on 1, 2 and 3
+  // threads and for another storage order.
+  System s;
+  use_paper_crosses(s);
+  const double r = 0.5 * std::hypot(0.027, 0.002);
+  s.types.push_back(make_composite_type("coin", {cylinder_piece(r, 0.0015, default_crust(0.003))}, 770.0));
+  add_box_walls(s, 0.06, 0.06, 0.3);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int stack = 0; stack < 4; ++stack)
+    for (int k = 0; k < 10; ++k) {
+      const Vec3 at(0.015 + 0.03 * (stack % 2) + 1e-3 * u(rng), 0.015 + 0.03 * (stack / 2) + 1e-3 * u(rng),
+                    0.00155 + 0.00305 * k);
+      s.store.add(1, at, Quat(Eigen::AngleAxisd(1e-3 * u(rng), Vec3(u(rng), u(rng), 0.0).normalized())));
+      s.store.v.back() = 0.02 * Vec3(u(rng), u(rng), u(rng));
+    }
+  fill_lattice(s, 0, 20, Vec3(0.0, 0.0, 0.05), Vec3(0.06, 0.06, 0.0), 0.0, 0.3, rng);
+  s.prepare();
+  for (int k = 0; k < 6000; ++k) s.step();
+  ASSERT_GE(s.diagnostics().contacts, 15u);  // caps on caps (20 at this moment)
+  ASSERT_GE(s.diagnostics().wall_contacts, 4u);
+  const StateById one = run_steps(s, 1, 400);
+  EXPECT_EQ(bit_differences(one, run_steps(s, 2, 400)), 0u);
+  EXPECT_EQ(bit_differences(one, run_steps(s, 3, 400)), 0u);
+  EXPECT_EQ(bit_differences(one, run_steps(shuffled_copy(s, 6), 1, 400)), 0u);
+  EXPECT_GT(bit_differences(one, by_id(s)), s.store.size() / 2);
 }
 
 TEST(Determinism, CostSharesCoverTheItemsInOrderAndBalanceTheirCost) {
