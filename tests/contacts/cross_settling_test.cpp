@@ -210,7 +210,7 @@ t_max = 5.0
 // 1.1e-7 m/s mean, their arm pair's bed doing +1.8e-11 J of work per cycle against the
 // pile's damping (its normal force): an open defect of the plane's one bed, whose energy
 // depends on sliding through the union's area while it has no tangential elastic force
-// (issue 3, docs/validation.md, "The bed's energy and its sign"). Seeds 2 to 14 rest.
+// (issue 3, docs/validation.md, "The bed's energy and its sign"). Seeds 2 to 24 rest.
 INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(2, 3, 4));
 }  // namespace
 }  // namespace tangle
