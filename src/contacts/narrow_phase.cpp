@@ -24,6 +24,11 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
     }
     axis = -1;
   }
+  if ((pa.kind == PieceKind::Cylinder || pb.kind == PieceKind::Cylinder) &&
+      cylinder_axis_separates(pa, xa, pb, xb)) {
+    ++st.sat_full;
+    return c;
+  }
   GjkResult g;
   const bool box_pair = pa.kind == PieceKind::Box && pb.kind == PieceKind::Box;
   int face_axis = simplex & kSimplexFaceFlag ? static_cast<int>((simplex >> 27) & 15u) : -1;

@@ -115,6 +115,35 @@ inline bool piece_pair_culled(const Piece& pa, const Pose& xa, const Piece& pb, 
   return false;
 }
 
+// Half the extent of piece p's sharp shape (core plus crust) along the unit direction u.
+inline double sharp_half_extent(const Piece& p, const Pose& x, const Vec3& u) {
+  switch (p.kind) {
+    case PieceKind::Sphere: return p.radius;
+    case PieceKind::Box: return (x.rotation.transpose() * u).cwiseAbs().dot(p.half_extents);
+    case PieceKind::Cylinder: {
+      const double c = std::min(1.0, std::abs(x.rotation.col(2).dot(u)));
+      return p.half_height * c + (p.shape.core_radius + p.shape.crust) * std::sqrt(1.0 - c * c);
+    }
+    case PieceKind::Polyhedron: return p.radius;  // its bounding sphere: no tighter bound kept
+  }
+  return p.radius;
+}
+
+// An exact reject for a pair with a cylinder: the cylinder's axis separates the sharp
+// shapes (which hold the rounded ones). Coins (27 mm across, 3 mm thick) have bounding
+// spheres that overlap for every neighbour in a stack, and each such pair was a cold GJK
+// (about 345 ns); most of them are apart along an axis.
+inline bool cylinder_axis_separates(const Piece& pa, const Pose& xa, const Piece& pb, const Pose& xb) {
+  const Vec3 d = xb.position - xa.position;
+  for (int k = 0; k < 2; ++k) {
+    const Piece& p = k ? pb : pa;
+    if (p.kind != PieceKind::Cylinder) continue;
+    const Vec3 u = (k ? xb : xa).rotation.col(2);
+    if (std::abs(d.dot(u)) > sharp_half_extent(pa, xa, u) + sharp_half_extent(pb, xb, u)) return true;
+  }
+  return false;
+}
+
 // A cylinder and a cylinder or a box: their flat faces get a patch (round_pair_patch).
 inline bool round_patch_pair(const Piece& pa, const Piece& pb) {
   auto flat = [](const Piece& p) { return p.kind == PieceKind::Box || p.kind == PieceKind::Cylinder; };

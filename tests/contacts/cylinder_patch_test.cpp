@@ -7,6 +7,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <random>
 
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
@@ -62,6 +63,40 @@ double time_to_rest(System& sys, double t_max) {
     }
   }
   return -1.0;
+}
+
+TEST(CylinderPatch, AxisRejectNeverHidesAContact) {
+  // The exact reject of a pair with a cylinder on the cylinder's axis (narrow_phase.hpp,
+  // cylinder_axis_separates) against GJK's crust contact, on 40000 random pairs of a coin or
+  // a rod with a coin, a rod, a slab or a sphere, their centres within the bounding spheres'
+  // reach: wherever it rejects, the cores are at least r_a + r_b apart. It rejects a fifth
+  // of these pairs (8242; the rest go to GJK as before); in a stack of coins, most.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Piece coin = coin_type().pieces[0], rod = rod_type().pieces[0];
+  const Piece slab = box_piece(Vec3(0.006, 0.004, 0.0015), default_crust(0.003));
+  const Piece bead = sphere_piece(0.002);
+  const Piece* firsts[] = {&coin, &rod};
+  const Piece* seconds[] = {&coin, &rod, &slab, &bead};
+  long rejected = 0, pairs = 0;
+  for (int k = 0; k < 40000; ++k) {
+    const Piece& a = *firsts[k % 2];
+    const Piece& b = *seconds[(k / 2) % 4];
+    auto random_rotation = [&] {
+      return Quat(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    };
+    const Pose xa{Vec3::Zero(), random_rotation()};
+    const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
+    const Pose xb{(a.radius + b.radius) * std::abs(u(rng)) * dir, random_rotation()};
+    ++pairs;
+    if (!cylinder_axis_separates(a, xa, b, xb)) continue;
+    ++rejected;
+    const GjkResult g = gjk_distance(a.shape, xa, b.shape, xb);
+    ASSERT_FALSE(g.intersecting) << k;
+    ASSERT_GE(g.distance, a.shape.crust + b.shape.crust) << k;
+  }
+  std::printf("axis reject: %ld of %ld pairs\n", rejected, pairs);
+  EXPECT_GT(rejected, pairs / 10);
 }
 
 TEST(CylinderPatch, CapFlatOnTheFloorFeelsKnDeltaAtItsCentre) {
