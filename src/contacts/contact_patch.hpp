@@ -182,13 +182,17 @@ struct PatchSums {
 // The incident quad given in reference coordinates (u, v, g), its corners in order.
 using RefQuad = std::array<patch_detail::PVert, 4>;
 
+// A world point y in reference coordinates (o; eu, ev, e).
+inline patch_detail::PVert to_reference(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
+                                        const Vec3& y) {
+  const Vec3 d = y - o;
+  return patch_detail::PVert{d.dot(eu), d.dot(ev), d.dot(e)};
+}
+
 inline RefQuad to_reference(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
                             const std::array<Vec3, 4>& corners) {
   RefQuad q;
-  for (int i = 0; i < 4; ++i) {
-    const Vec3 d = corners[i] - o;
-    q[i] = patch_detail::PVert{d.dot(eu), d.dot(ev), d.dot(e)};
-  }
+  for (int i = 0; i < 4; ++i) q[i] = to_reference(o, eu, ev, e, corners[i]);
   return q;
 }
 
@@ -1082,16 +1086,22 @@ inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceS
 
 // A box core (half extents h, pose x, crust r) in contact c with a plane (point q, unit
 // normal nrm out of the wall): the patch of the box's face facing the plane.
+// The reference frame of a plane (point q, unit normal nrm) for a piece centred at x: any
+// in-plane orthonormal pair eu, ev (the result does not depend on it), and the origin o at
+// the centre's foot on the plane, so that the moments are taken near the patch.
+inline void plane_reference(const Vec3& q, const Vec3& nrm, const Vec3& x, Vec3& o, Vec3& eu, Vec3& ev) {
+  const Vec3 t = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  eu = nrm.cross(t).normalized();
+  ev = nrm.cross(eu);
+  o = x - (x - q).dot(nrm) * nrm;
+}
+
 inline void box_plane_patch(const Vec3& h, const Pose& x, double r, const Vec3& q, const Vec3& nrm,
                             CrustContact& c, const FaceSplit* split = nullptr) {
   c.patch = true;
   c.ref_b = 1;  // the plane is the reference: the blend torque acts on the box
-  // Any in-plane orthonormal pair: the result does not depend on it. The origin is the
-  // box centre's foot on the plane, so the moments are taken near the patch.
-  const Vec3 t = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-  const Vec3 eu = nrm.cross(t).normalized();
-  const Vec3 ev = nrm.cross(eu);
-  const Vec3 o = x.position - (x.position - q).dot(nrm) * nrm;
+  Vec3 o, eu, ev;
+  plane_reference(q, nrm, x.position, o, eu, ev);
   Vec3 n_inc;
   std::array<std::array<Vec3, 4>, 3> inc;
   bool inc_split = false;
@@ -1204,17 +1214,34 @@ inline void orient_cap(FlatFace& f, const Vec3& toward) {
 
 // The face's outline in reference coordinates (o; eu, ev, e), in order: 4 corners or
 // kCapSides vertices. Returns their count.
+// The cap polygon's angles, computed once: vertex k at 2 pi k / kCapSides, the outward normal
+// of edge k (vertices k, k + 1) at 2 pi (k + 1/2) / kCapSides, and the edges' distance from
+// the centre over the radius, cos(pi / kCapSides).
+struct CapAngles {
+  double vc[kCapSides], vs[kCapSides], ec[kCapSides], es[kCapSides], inradius;
+};
+inline const CapAngles& cap_angles() {
+  static const CapAngles a = [] {
+    CapAngles t;
+    for (int k = 0; k < kCapSides; ++k) {
+      const double phi = 2.0 * M_PI * k / kCapSides, psi = 2.0 * M_PI * (k + 0.5) / kCapSides;
+      t.vc[k] = std::cos(phi);
+      t.vs[k] = std::sin(phi);
+      t.ec[k] = std::cos(psi);
+      t.es[k] = std::sin(psi);
+    }
+    t.inradius = std::cos(M_PI / kCapSides);
+    return t;
+  }();
+  return a;
+}
+
 inline int face_outline(const FlatFace& f, const Vec3& o, const Vec3& eu, const Vec3& ev,
                         const Vec3& e, PVert* out) {
-  auto ref = [&](const Vec3& y) {
-    const Vec3 d = y - o;
-    return PVert{d.dot(eu), d.dot(ev), d.dot(e)};
-  };
+  auto ref = [&](const Vec3& y) { return to_reference(o, eu, ev, e, y); };
   if (f.radius > 0.0) {
-    for (int k = 0; k < kCapSides; ++k) {
-      const double phi = 2.0 * M_PI * k / kCapSides;
-      out[k] = ref(f.centre + f.radius * (std::cos(phi) * f.b1 + std::sin(phi) * f.b2));
-    }
+    const CapAngles& a = cap_angles();
+    for (int k = 0; k < kCapSides; ++k) out[k] = ref(f.centre + f.radius * (a.vc[k] * f.b1 + a.vs[k] * f.b2));
     return kCapSides;
   }
   out[0] = ref(f.centre + f.h1 * f.b1 + f.h2 * f.b2);
@@ -1227,10 +1254,10 @@ inline int face_outline(const FlatFace& f, const Vec3& o, const Vec3& eu, const 
 // Edge k of a cap of radius rc centred at the origin of its own (u, v), as the half-plane
 // cu u + cv v <= d.
 inline void cap_edge(double rc, int k, double& cu, double& cv, double& d) {
-  const double psi = 2.0 * M_PI * (k + 0.5) / kCapSides;
-  cu = std::cos(psi);
-  cv = std::sin(psi);
-  d = rc * std::cos(M_PI / kCapSides);
+  const CapAngles& a = cap_angles();
+  cu = a.ec[k];
+  cv = a.es[k];
+  d = rc * a.inradius;
 }
 
 // The segment a -> b clipped to a cap's polygon (radius rc, in its own (u, v)); false if
@@ -1267,12 +1294,8 @@ inline bool lowest_generator(const ConvexPiece& p, const Pose& x, const Vec3& o,
   const double rho = std::hypot(dl.x(), dl.y());
   if (!(rho > 0.0)) return false;
   const Vec3 foot(p.core_radius * dl.x() / rho, p.core_radius * dl.y() / rho, 0.0);
-  auto ref = [&](const Vec3& y) {
-    const Vec3 d = y - o;
-    return PVert{d.dot(eu), d.dot(ev), d.dot(e)};
-  };
-  a = ref(x.position + x.rotation * (foot - p.core_half_height * Vec3::UnitZ()));
-  b = ref(x.position + x.rotation * (foot + p.core_half_height * Vec3::UnitZ()));
+  a = to_reference(o, eu, ev, e, x.position + x.rotation * (foot - p.core_half_height * Vec3::UnitZ()));
+  b = to_reference(o, eu, ev, e, x.position + x.rotation * (foot + p.core_half_height * Vec3::UnitZ()));
   const double run = std::hypot(b.u - a.u, b.v - a.v);
   if (!(run > 0.0)) return false;
   slope = std::abs(b.g - a.g) / run;
@@ -1282,6 +1305,15 @@ inline bool lowest_generator(const ConvexPiece& p, const Pose& x, const Vec3& o,
 }
 
 }  // namespace patch_detail
+
+// apply_patch for a contact with a line bed and no bed (a generator on a face, or a box's
+// edge whose face's patch is empty): bed weight 0, so its energy term is 0 (a geometry of
+// unit area stands in for the bed, not 0 / 0). Returns the energy per unit k_n.
+inline double apply_line_patch(const LinePart& line, double w_point, double w_face, CrustContact& c) {
+  PatchGeometry none;
+  none.area = 1.0;
+  return apply_patch(none, line, w_point, w_face, 0.0, Vec3::Zero(), c);
+}
 
 // A cylinder core (p: radius, half height along its local z, crust; pose x) in contact
 // c with a plane (point q, unit normal nrm out of the wall): GJK's point contact there is the
@@ -1304,10 +1336,8 @@ inline double cylinder_plane_patch(const ConvexPiece& p, const Pose& x, const Ve
   c.patch = true;
   c.ref_b = 1;  // the plane is the reference: the blend torque acts on the cylinder
   const double r = p.crust, point_energy = 0.5 * c.delta * c.delta;
-  const Vec3 t = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-  const Vec3 eu = nrm.cross(t).normalized();
-  const Vec3 ev = nrm.cross(eu);
-  const Vec3 o = x.position - (x.position - q).dot(nrm) * nrm;
+  Vec3 o, eu, ev;
+  plane_reference(q, nrm, x.position, o, eu, ev);
   FlatFace cap = flat_face(p, x, -nrm);  // the cap facing the plane
   orient_cap(cap, -nrm);
   if (cap.align > kPatchCosNone) {
@@ -1333,9 +1363,7 @@ inline double cylinder_plane_patch(const ConvexPiece& p, const Pose& x, const Ve
   line_add(a, b, 0.0, 0.0, 0.0, 0.0, false, r, ls);
   const LinePart line = line_part(ls, ls.len, slope, a, b, other, o, eu, ev, nrm, r, 0.0, r);
   if (!(line.w > 0.0)) return point_energy;
-  PatchGeometry none;
-  none.area = 1.0;  // no bed (weight 0): its energy term is 0, not 0 / 0
-  return apply_patch(none, line, 1.0, 0.0, 0.0, Vec3::Zero(), c);
+  return apply_line_patch(line, 1.0, 0.0, c);
 }
 
 // Two pieces in contact c (GJK's: normal from B to A, overlap, point), one a cylinder
@@ -1397,9 +1425,7 @@ inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const Convex
     if (!lowest_generator(pi, xi, o, eu, ev, e, a, b, other, slope)) return;
     const LinePart line = line_over_face(a, b, other, slope);
     if (!(line.w > 0.0)) return;
-    PatchGeometry none;
-    none.area = 1.0;  // no bed (weight 0): its energy term is 0, not 0 / 0
-    apply_patch(none, line, w_face, w_face, 0.0, Vec3::Zero(), c);
+    apply_line_patch(line, w_face, w_face, c);
     return;
   }
   // A face (a box's, or a cap) over the reference face: the bed of their overlap.
@@ -1440,9 +1466,7 @@ inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const Convex
   PatchGeometry g;
   if (!face_patch_finish(sums, o, eu, ev, e, reach, crust_ref, crust_inc, g, need_area, need_p)) {
     if (!(line.w > 0.0)) return;  // the point contact stays
-    g = PatchGeometry{};
-    g.area = 1.0;
-    apply_patch(g, line, w_face, w_face, 0.0, Vec3::Zero(), c);
+    apply_line_patch(line, w_face, w_face, c);
     return;
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.normal, s_faces, w_face);
