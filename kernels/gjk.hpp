@@ -495,6 +495,18 @@ struct CrustContact {
   // The force on A of a box-box patch blending its two views (contact_patch.hpp,
   // box_box_patch), per unit k_n [m^2], applied at the point; 0 elsewhere.
   Vec3 blend_force = Vec3::Zero();
+  // The bed's tangential elastic force on A and its moment about the point, per unit k_n
+  // (contact_patch.hpp, ref_edges_add): edge_k2 edge_n2 - edge_k0 edge_n0 [m^2], and
+  // edge_k2 edge_m2 - edge_k0 edge_m0 [m^3]. The reference edges' sums edge_n2, edge_m2
+  // carry the bed's weight; edge_k2 = 1 / (2 A), edge_k0 = <p+^2> / (2 A) with A and
+  // <p+^2> the bed's (the plane's one bed, system.cpp, sets them for the union); bed_ipp
+  // is the bed's w_bed int p+^2 dA [m^4]. All 0 where there is no bounded bed.
+  // The bed pushes along the reference face's normal, not along `normal` (GJK's, which may
+  // lie off it by up to the faces' tilt): edge_n2 also takes back the bed's force's part
+  // across the reference normal (set_bed_edges).
+  double bed_ipp = 0.0, edge_k0 = 0.0, edge_k2 = 0.0;
+  Vec3 edge_n0 = Vec3::Zero(), edge_m0 = Vec3::Zero(), edge_n2 = Vec3::Zero(),
+       edge_m2 = Vec3::Zero();
 };
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap

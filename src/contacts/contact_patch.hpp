@@ -137,6 +137,12 @@ struct PatchGeometry {
   // The bed's energy per unit k_n is ipp / (2 area) [m^2] (apply_patch takes it only where
   // the bed does not take all): int p+^2 dA [m^4] and the area its mean is taken over.
   double ipp = 0.0, area = 0.0;
+  // The reference edges' sums (PatchSums::en0u ...) in world, as forces on the incident
+  // core: int n ds [m] and int p+^2 n ds [m^3], and their moments about `point` (about the
+  // plane's normal: applied at the point's height) [m^2], [m^4]. The bed's tangential
+  // force is (k_n / 2A) (edge_n2 - <p+^2> edge_n0) (ref_edges_add).
+  Vec3 edge_n0 = Vec3::Zero(), edge_m0 = Vec3::Zero(), edge_n2 = Vec3::Zero(),
+       edge_m2 = Vec3::Zero();
 };
 
 // Integrals of a patch, summed over the pieces of a split face (FaceSplit): the area
@@ -149,6 +155,10 @@ struct PatchGeometry {
 struct PatchSums {
   double area = 0, asum = 0, au = 0, av = 0, auu = 0, auv = 0, avv = 0;
   double ip = 0, ipu = 0, ipv = 0, ipp = 0, iuu = 0, iuv = 0, ivv = 0;
+  // The reference face's edges that bound the overlap (ref_edges_add), in (u, v) about o,
+  // n the overlap's outward normal: int n ds [m], int (y x n) ds [m^2], int p+^2 n ds [m^3],
+  // int p+^2 (y x n) ds [m^4] (y x n = y_u n_v - y_v n_u). Final units (no fan factors).
+  double en0u = 0, en0v = 0, em0 = 0, en2u = 0, en2v = 0, em2 = 0;
   bool reached = false;  // some part of some piece within reach
   double integral_p() const { return ip / 6.0; }  // int p+ dA [m^3]
   // The integrals themselves (area [m^2], int p+ [m^3], ...), from the raw fan sums.
@@ -196,6 +206,76 @@ inline RefQuad to_reference(const Vec3& o, const Vec3& eu, const Vec3& ev, const
   return q;
 }
 
+// The bed's tangential elastic force. The bed's energy U = (k_n / 2A) int p+^2 dA depends
+// on how the faces slide and turn in their plane, not only on how they press: the overlap
+// (its area A, and where it lies on a tilted incident face) changes. For an in-plane motion
+// of the incident core, velocity field V (rigid: V = tau + theta e x (y - c)), with the
+// reference held, p changes by V . grad g inside and the incident face's edges sweep;
+// by the divergence theorem the two add up to an integral over the edges of the overlap
+// that the reference face bounds (where it is the incident face that bounds it, the sweep
+// and the inside cancel):
+//   dU = -(k_n / 2A) int_{reference edges} (p+^2 - <p+^2>) V . n ds,  <p+^2> = int p+^2 / A,
+// n the overlap's outward normal in the plane. So the incident core feels in-plane
+// forces dF = (k_n / 2A) (p+^2 - <p+^2>) n ds along those edges (the reference core their
+// opposites at the same points): pulled outward where the bed is pressed more than on
+// average, drawn in where less, and toward more overlap (the -<p+^2> term, the area's
+// derivative). A face lying level within a reference face (p the same everywhere, no
+// reference edge in the overlap) feels none; on a wall (a plane bounds nothing) none.
+// Measured before (the normal force alone, a 27 x 2 x 3 mm bar over a bar, crossing at
+// 30 degrees, tilted 2e-4 rad, its end slid 0.3 mm over the other against a change of
+// height of 1 um around a loop): the elastic force did net work of 2.8 % of its gross
+// work; two crosses face on face in a poured column (CrossSettling/PouredColumn, seed 1)
+// kept a limit cycle for ever.
+// Adds the polygon's reference edges to s: on_ref(a, b, nu, nv) tells whether edge a -> b
+// lies on the reference face's outline and, if so, sets the outward normal (nu, nv).
+template <class P, class OnRef>
+inline void ref_edges_add(const P& poly, double reach, OnRef on_ref, PatchSums& s) {
+  using patch_detail::PVert;
+  for (int i = 0; i < poly.n; ++i) {
+    const PVert& a = poly.p[i];
+    const PVert& b = poly.p[i + 1 == poly.n ? 0 : i + 1];
+    double nu, nv;
+    if (!on_ref(a, b, nu, nv)) continue;
+    const double len = std::hypot(b.u - a.u, b.v - a.v);
+    if (!(len > 0.0)) continue;
+    const double mu = 0.5 * (a.u + b.u), mv = 0.5 * (a.v + b.v);
+    s.en0u += len * nu;
+    s.en0v += len * nv;
+    s.em0 += len * (mu * nv - mv * nu);
+    // p+^2 along the edge (p affine): the part where p > 0, Simpson's rule on p^2 y (a cubic).
+    double pa = reach - a.g, pb = reach - b.g, t0 = 0.0, t1 = 1.0;
+    if (!(pa > 0.0) && !(pb > 0.0)) continue;
+    if (!(pa > 0.0)) t0 = pa / (pa - pb);
+    else if (!(pb > 0.0)) t1 = pa / (pa - pb);
+    const double p0 = pa + t0 * (pb - pa), p1 = pa + t1 * (pb - pa), pm = 0.5 * (p0 + p1);
+    const double ls = (t1 - t0) * len;
+    auto u_at = [&](double t) { return a.u + t * (b.u - a.u); };
+    auto v_at = [&](double t) { return a.v + t * (b.v - a.v); };
+    const double tm = 0.5 * (t0 + t1);
+    const double i2 = ls * (p0 * p0 + p0 * p1 + p1 * p1) / 3.0;
+    const double i2u = ls / 6.0 * (p0 * p0 * u_at(t0) + 4.0 * pm * pm * u_at(tm) + p1 * p1 * u_at(t1));
+    const double i2v = ls / 6.0 * (p0 * p0 * v_at(t0) + 4.0 * pm * pm * v_at(tm) + p1 * p1 * v_at(t1));
+    s.en2u += i2 * nu;
+    s.en2v += i2 * nv;
+    s.em2 += i2u * nv - i2v * nu;
+  }
+}
+
+// The edges of a polygon clipped to the rectangle [ulo, uhi] x [vlo, vhi] (clip_axis sets
+// a crossing's clipped coordinate to the bound itself, so an edge on the rectangle's
+// outline has both ends exactly on one bound).
+inline auto rect_edges(double ulo, double uhi, double vlo, double vhi) {
+  return [=](const patch_detail::PVert& a, const patch_detail::PVert& b, double& nu, double& nv) {
+    nu = nv = 0.0;
+    if (a.u == uhi && b.u == uhi) nu = 1.0;
+    else if (a.u == ulo && b.u == ulo) nu = -1.0;
+    else if (a.v == vhi && b.v == vhi) nv = 1.0;
+    else if (a.v == vlo && b.v == vlo) nv = -1.0;
+    else return false;
+    return true;
+  };
+}
+
 // The same for any convex incident polygon of n vertices in order (a box face's quad, a
 // cylinder's cap as a regular polygon), its vertices `verts` in reference coordinates; Cap
 // holds n plus one vertex per clip (bounded: four, and the reach).
@@ -205,7 +285,7 @@ inline RefQuad to_reference(const Vec3& o, const Vec3& eu, const Vec3& ev, const
 template <int Cap>
 inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bool bounded,
                               const patch_detail::PVert* verts, int n_verts, double reach,
-                              bool need_area, bool need_p, PatchSums& s,
+                              bool need_area, bool need_p, bool need_edges, PatchSums& s,
                               const patch_detail::PVert* affine = nullptr) {
   using namespace patch_detail;
   PolyN<Cap> pa, pb;
@@ -230,6 +310,7 @@ inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bo
   }
   const PolyN<Cap>& a = *cur;
   if (a.n < 3) return;
+  if (bounded && need_edges) ref_edges_add(a, reach, rect_edges(ulo, uhi, vlo, vhi), s);
   double gmax = -1e300;
   for (int i = 0; i < a.n; ++i) gmax = std::max(gmax, a.p[i].g);
   if (need_area) {
@@ -316,9 +397,9 @@ inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bo
 
 inline void face_patch_add(double ulo, double uhi, double vlo, double vhi, bool bounded,
                            const RefQuad& quad, double reach, bool need_area, bool need_p,
-                           PatchSums& s) {
+                           bool need_edges, PatchSums& s) {
   polygon_patch_add<patch_detail::kMaxPatch>(ulo, uhi, vlo, vhi, bounded, quad.data(), 4, reach,
-                                             need_area, need_p, s);
+                                             need_area, need_p, need_edges, s);
 }
 
 inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const Vec3& e,
@@ -326,7 +407,7 @@ inline void face_patch_add(const Vec3& o, const Vec3& eu, const Vec3& ev, const 
                            const std::array<Vec3, 4>& corners, double reach, bool need_area,
                            bool need_p, PatchSums& s) {
   face_patch_add(ulo, uhi, vlo, vhi, bounded, to_reference(o, eu, ev, e, corners), reach,
-                 need_area, need_p, s);
+                 need_area, need_p, false, s);
 }
 
 // A symmetric tensor of the reference plane, (juu, juv, jvv) on its axes eu, ev, in world
@@ -386,6 +467,13 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   // two views' blend force pushed the wrong way (ContactPatch.BlendedBedsDoNoWorkAroundALoop,
   // its upside-down loops).
   out.ipp = std::abs(s.ipp);
+  if (need_area) {
+    const Vec3 z = eu.cross(ev);  // e or -e: (u, v) turn about it
+    out.edge_n0 = s.en0u * eu + s.en0v * ev;
+    out.edge_n2 = s.en2u * eu + s.en2v * ev;
+    out.edge_m0 = (s.em0 - (cu * s.en0v - cv * s.en0u)) * z;
+    out.edge_m2 = (s.em2 - (cu * s.en2v - cv * s.en2u)) * z;
+  }
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&
          std::isfinite(out.mean_p);
@@ -735,6 +823,29 @@ inline double apply_patch(const PatchGeometry& g, const LinePart& line, double w
   return wd * ub + wl * line.energy + wc * uc;
 }
 
+// The bed's reference-edge sums of patch g (bed weight wd, its own area) into contact c,
+// as forces on A (`on_a`: A is the incident core) with moments about c's point (apply_patch
+// may have moved it from the bed's).
+// e: the reference face's unit normal toward the incident core. The bed's force, wd k_n
+// int p+ dA / A, pushes along e; the contact's normal (GJK's) may lie off it by up to the
+// faces' tilt (an edge of one face over an edge of the other), and its part across e is
+// taken back here, at the point (as the force loop applies both).
+inline void set_bed_edges(const PatchGeometry& g, double wd, bool on_a, const Vec3& e, CrustContact& c) {
+  const double sg = on_a ? 1.0 : -1.0;
+  const Vec3 e_ba = sg * e;  // from B to A, as the contact's normal
+  const Vec3 across = c.normal - c.normal.dot(e_ba) * e_ba;
+  const Vec3 arm = g.point - c.point;
+  c.edge_n0 = sg * g.edge_n0;
+  c.edge_m0 = sg * (g.edge_m0 + arm.cross(g.edge_n0));
+  // (1 / 2A) edge_n2 - ... is the force per unit k_n: the bed's part across e, wd int p+ / A, is
+  // 2 wd int p+ across in edge_n2's units.
+  c.edge_n2 = (sg * wd) * g.edge_n2 - (2.0 * wd * g.mean_p * g.area) * across;
+  c.edge_m2 = (sg * wd) * (g.edge_m2 + arm.cross(g.edge_n2));
+  c.bed_ipp = wd * g.ipp;
+  c.edge_k2 = 0.5 / g.area;
+  c.edge_k0 = c.bed_ipp * c.edge_k2 / g.area;
+}
+
 // A split face whose strips hold no patch while the whole face would: the contact is
 // in the band another piece of the particle covers, so that piece's contact carries
 // it. The bed part of the overlap (weight wd) is then zero; what stays is GJK's part.
@@ -892,7 +1003,7 @@ inline double box_box_patch_view(const Vec3& ha, const Pose& xa, double ra, cons
   for (int r = 0; r < n_ref; ++r)
     for (int i = 0; i < inc.count; ++i)
       face_patch_add(rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, inc.piece[i], reach,
-                     need_area, need_p, sums);
+                     need_area, need_p, need_area, sums);
   // The bed's mean is taken over this pair of pieces' own overlap (a split face's strips
   // only); the force loop (system.cpp) makes the beds of one plane of each particle one
   // bed, with the mean over their union's overlap: a face over both pieces of a
@@ -914,6 +1025,7 @@ inline double box_box_patch_view(const Vec3& ha, const Pose& xa, double ra, cons
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.outward, s_faces, w_face);
   const double energy = apply_patch(g, line, w_face, w_face, wd, dwd, c);
+  if (wd > 0.0) set_bed_edges(g, wd, ref_b, e, c);
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
@@ -955,6 +1067,17 @@ inline constexpr double kRefTieBand = 0.01;
                           (pb.bed_area > 0.0 ? (1.0 - sig) * pb.w_bed * pb.bed_ip / pb.bed_area : 0.0);
   c.bed_area = sig * pa.bed_area + (1.0 - sig) * pb.bed_area;
   c.bed_ip = c.w_bed > 0.0 ? bed_part * c.bed_area / c.w_bed : 0.0;
+  // The reference edges' sums, their moments taken about the blended point.
+  auto mix_edge = [&](const Vec3& na, const Vec3& ma, const Vec3& nb, const Vec3& mb, Vec3& n_out,
+                      Vec3& m_out) {
+    n_out = sig * na + (1.0 - sig) * nb;
+    m_out = sig * (ma + (pa.point - c.point).cross(na)) + (1.0 - sig) * (mb + (pb.point - c.point).cross(nb));
+  };
+  mix_edge(pa.edge_n0, pa.edge_m0, pb.edge_n0, pb.edge_m0, c.edge_n0, c.edge_m0);
+  mix_edge(pa.edge_n2, pa.edge_m2, pb.edge_n2, pb.edge_m2, c.edge_n2, c.edge_m2);
+  c.bed_ipp = sig * pa.bed_ipp + (1.0 - sig) * pb.bed_ipp;
+  c.edge_k2 = c.bed_area > 0.0 ? 0.5 / c.bed_area : 0.0;
+  c.edge_k0 = c.bed_area > 0.0 ? c.bed_ipp * c.edge_k2 / c.bed_area : 0.0;
   const CrustContact& major = sig >= 0.5 ? pa : pb;
   c.face_a = major.face_a;
   c.face_b = major.face_b;
@@ -1043,9 +1166,12 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
 // faces takes its bed's mean over, whatever their gap (box_box_patch with B's face the
 // reference). 0 when A's face is not the one facing B's. The force loop's one bed per
 // plane (system.cpp) counts it for the piece pairs of a plane pair that do not touch.
+// edge_n0, edge_m0 (when given): B's edges' int n ds on A and its moment about `about`
+// (PatchGeometry::edge_n0, edge_m0), added to.
 inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceSplit* split_a,
                                      int fa, const Vec3& hb, const Pose& xb,
-                                     const FaceSplit* split_b, int fb) {
+                                     const FaceSplit* split_b, int fb, Vec3* edge_n0 = nullptr,
+                                     Vec3* edge_m0 = nullptr, const Vec3& about = Vec3::Zero()) {
   static constexpr int kNext[3] = {1, 2, 0}, kPrev[3] = {2, 0, 1};
   const int k = fb >> 1;
   const double s = fb & 1 ? 1.0 : -1.0;
@@ -1080,7 +1206,13 @@ inline double box_faces_overlap_area(const Vec3& ha, const Pose& xa, const FaceS
   for (int r = 0; r < n_ref; ++r)
     for (int i = 0; i < inc.count; ++i)
       face_patch_add(rlo[r][0], rup[r][0], rlo[r][1], rup[r][1], true, inc.piece[i], -1e300,
-                     false, false, sums);
+                     false, false, edge_n0 != nullptr, sums);
+  if (edge_n0) {
+    const Vec3 d_about = about - o;
+    const double au = d_about.dot(eu), av = d_about.dot(ev);
+    *edge_n0 += sums.en0u * eu + sums.en0v * ev;
+    *edge_m0 += (sums.em0 - (au * sums.en0v - av * sums.en0u)) * eu.cross(ev);
+  }
   return sums.area;
 }
 
@@ -1349,7 +1481,7 @@ inline double cylinder_plane_patch(const ConvexPiece& p, const Pose& x, const Ve
     face_outline(cap, o, eu, ev, nrm, outline);
     PatchSums sums;
     polygon_patch_add<kCapSides + 2>(0.0, 0.0, 0.0, 0.0, false, outline, kCapSides, r, need_area,
-                                     need_p, sums);
+                                     need_p, false, sums);
     PatchGeometry g;
     if (!face_patch_finish(sums, o, eu, ev, nrm, r, 0.0, r, g, need_area, need_p)) return point_energy;
     const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(nrm, cap.normal, s_faces, w_face);
@@ -1449,11 +1581,28 @@ inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const Convex
       clip(*cur, *nxt, [cu, cv, d](const PVert& q) { return cu * q.u + cv * q.v - d; });
       std::swap(cur, nxt);
     }
+    if (need_area && cur->n >= 3) {
+      // The cap's edges: a clipped vertex on edge k lies on its line to rounding.
+      const double tol = 1e-10 * rf.radius;
+      auto on_cap = [&](const PVert& a, const PVert& b, double& nu, double& nv) {
+        for (int k = 0; k < kCapSides; ++k) {
+          double cu, cv, d;
+          cap_edge(rf.radius, k, cu, cv, d);
+          if (std::abs(cu * a.u + cv * a.v - d) <= tol && std::abs(cu * b.u + cv * b.v - d) <= tol) {
+            nu = cu;
+            nv = cv;
+            return true;
+          }
+        }
+        return false;
+      };
+      ref_edges_add(*cur, reach, on_cap, sums);
+    }
     polygon_patch_add<2 * kCapSides + 2>(0.0, 0.0, 0.0, 0.0, false, cur->p.data(), cur->n, reach,
-                                         need_area, need_p, sums, plane3);
+                                         need_area, need_p, false, sums, plane3);
   } else {
     polygon_patch_add<kCapSides + 6>(-rf.h1, rf.h1, -rf.h2, rf.h2, true, outline, nv, reach,
-                                     need_area, need_p, sums, plane3);
+                                     need_area, need_p, need_area, sums, plane3);
   }
   LinePart line;
   if (pi.kind == ConvexPiece::Box && w_face - wd > 0.0) {
@@ -1471,6 +1620,7 @@ inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const Convex
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.normal, s_faces, w_face);
   apply_patch(g, line, w_face, w_face, wd, dwd, c);
+  if (wd > 0.0) set_bed_edges(g, wd, ref_b, e, c);
 }
 
 }  // namespace tangle

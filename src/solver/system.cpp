@@ -537,9 +537,10 @@ void System::generic_contacts(NarrowStats& st) {
       if (j != own) beta = std::max(beta, inside(t.pieces[j], l));
     return beta;
   };
-  // A touching row of a plane's bed of overlap `area` (the union's) and bed weight wd,
-  // its non-bed parts kept by `keep` (1 - how buried its point is).
-  auto share_plane_bed = [](CrustContact& c, double area, double wd, double keep) {
+  // A touching row of a plane's bed of overlap `area` (the union's), mean p+^2 `pp` (the
+  // union's: its rows' bed_ipp over area) and bed weight wd, its non-bed parts kept by
+  // `keep` (1 - how buried its point is).
+  auto share_plane_bed = [](CrustContact& c, double area, double pp, double wd, double keep) {
     if (!(c.bed_area > 0.0)) {
       // No patch: a point contact of the faces' features (an edge beside the other
       // face's edge). Where the plane's bed holds (wd) it is the bed's edge, which
@@ -551,6 +552,10 @@ void System::generic_contacts(NarrowStats& st) {
     } else {
       const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
       c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
+      // The bed's tangential force: the union's area and mean (contact_patch.hpp,
+      // ref_edges_add).
+      c.edge_k2 = 0.5 / area;
+      c.edge_k0 = pp * c.edge_k2;
       c.blend_force *= keep;
       c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
       const double fa = c.bed_area / area;
@@ -568,9 +573,12 @@ void System::generic_contacts(NarrowStats& st) {
   // spheres are apart has none).
   // guess_a, guess_b: the faces to try first (a touching row's: the planes' faces of the
   // other pieces of a cross have the same index).
+  // edge_n0, edge_m0: their reference edges' int n ds on A and its moment about `about`
+  // (box_faces_overlap_area), added to.
   auto idle_overlap = [&](const CrustContact* cc, std::uint32_t k0, std::uint32_t nk,
                           const ParticleType& ta, const ParticleType& tb, int plane_a,
-                          int plane_b, int guess_a, int guess_b) {
+                          int plane_b, int guess_a, int guess_b, Vec3& edge_n0, Vec3& edge_m0,
+                          const Vec3& about) {
     double area = 0.0;
     for (std::uint32_t j = 0; j < nk; ++j) {
       if (cc[j].status == ContactStatus::Contact) continue;
@@ -598,7 +606,8 @@ void System::generic_contacts(NarrowStats& st) {
       area += box_faces_overlap_area(pa.shape.core_half_extents, xa,
                                      pa.has_face_split ? pa.face_split.data() : nullptr, fa,
                                      pb.shape.core_half_extents, xb,
-                                     pb.has_face_split ? pb.face_split.data() : nullptr, fb);
+                                     pb.has_face_split ? pb.face_split.data() : nullptr, fb,
+                                     &edge_n0, &edge_m0, about);
     }
     return area;
   };
@@ -677,10 +686,16 @@ void System::generic_contacts(NarrowStats& st) {
           members[m++] = j;
           done[j] = true;
         }
-      double area = 0.0, wd = 0.0;
+      double area = 0.0, wd = 0.0, ipp = 0.0;
+      std::uint32_t first_bed = nk;  // the first row with a bed: it carries the idle rows' edges
       for (std::uint32_t r = 0; r < m; ++r) {
-        area += cc[members[r]].bed_area;
-        if (cc[members[r]].bed_area > 0.0) wd = std::max(wd, cc[members[r]].w_bed);
+        const CrustContact& cr = cc[members[r]];
+        area += cr.bed_area;
+        ipp += cr.bed_ipp;
+        if (cr.bed_area > 0.0) {
+          wd = std::max(wd, cr.w_bed);
+          if (first_bed == nk) first_bed = members[r];
+        }
       }
       // The bed is the faces' whole overlap: the piece pairs of this plane pair that do not
       // touch count their overlap too (box_faces_overlap_area), so that the bed's area does
@@ -689,13 +704,18 @@ void System::generic_contacts(NarrowStats& st) {
       // two of their four arm pairs touching and a third opening and closing, the union's
       // area jumping by 62 % each time; the pair's contacts did +1.1e-8 J per 0.05 s and
       // the column chattered at 8e-5 m/s for as long as it was run.
-      const double idle =
-          wd > 0.0 ? idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i], cc[i].face_a, cc[i].face_b)
-                   : 0.0;
+      // Their edges count in the bed's tangential force as the area's derivative (the
+      // -<p+^2> term: they bound no p+), carried by the first row with a bed.
+      double idle = 0.0;
+      if (wd > 0.0) {
+        CrustContact& cf = cc[first_bed];
+        idle = idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i], cc[i].face_a, cc[i].face_b,
+                            cf.edge_n0, cf.edge_m0, cf.point);
+      }
       if (m < 2 && !(idle > 0.0)) continue;
       area += idle;
       for (std::uint32_t r = 0; r < m; ++r)
-        share_plane_bed(cc[members[r]], area, wd, 1.0 - buried(members[r]));
+        share_plane_bed(cc[members[r]], area, ipp / area, wd, 1.0 - buried(members[r]));
     }
   };
 
@@ -773,6 +793,12 @@ void System::generic_contacts(NarrowStats& st) {
       if (c.w_bed < 1.0) {
         torque += (c.ref_b ? coef.kn : -coef.kn) * c.blend_torque;
         f_blend = coef.kn * c.blend_force;
+      }
+      // The bed's tangential elastic force on A and its moment (contact_patch.hpp,
+      // ref_edges_add), its opposite on B at the same points.
+      if (c.edge_k2 > 0.0) {
+        f_blend += coef.kn * (c.edge_k2 * c.edge_n2 - c.edge_k0 * c.edge_n0);
+        torque += coef.kn * (c.edge_k2 * c.edge_m2 - c.edge_k0 * c.edge_m0);
       }
     }
     // A duplicate's share (merge weights above): the history evolves unscaled, the
@@ -861,9 +887,13 @@ void System::generic_contacts(NarrowStats& st) {
             const PairContact& pc = cs.pairs[k];
             const double idle =
                 idle_overlap(cc, k0, k1 - k0, ta, tb, ta.pieces[pc.pa].face_plane[c.face_a],
-                             tb.pieces[pc.pb].face_plane[c.face_b], c.face_a, c.face_b);
-            if (idle > 0.0)
-              share_plane_bed(c, c.bed_area + idle, c.w_bed, 1.0 - buried_in_other_piece(c, pc, ta, tb));
+                             tb.pieces[pc.pb].face_plane[c.face_b], c.face_a, c.face_b, c.edge_n0,
+                             c.edge_m0, c.point);
+            if (idle > 0.0) {
+              const double area = c.bed_area + idle;
+              share_plane_bed(c, area, c.bed_ipp / area, c.w_bed,
+                              1.0 - buried_in_other_piece(c, pc, ta, tb));
+            }
           }
           break;
         }

@@ -8,6 +8,7 @@
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
 #include "support/body_energy.hpp"
+#include "support/contact_load.hpp"
 
 namespace tangle {
 namespace {
@@ -300,13 +301,7 @@ struct LoopWork {
   double net = 0.0, gross = 0.0;
 };
 
-// The elastic load on A of contact c, per unit k_n: the force delta n plus the blend's
-// force, at the point, and the torque about x_a with A's couple of the blend (its torque
-// acts on the incident core; system.cpp, apply).
-void elastic_load_on_a(const CrustContact& c, const Vec3& x_a, Vec3& f, Vec3& t) {
-  f = c.delta * c.normal + c.blend_force;
-  t = (c.point - x_a).cross(f) + (c.ref_b ? 1.0 : -1.0) * c.blend_torque;
-}
+using test::elastic_load_on_a;  // support/contact_load.hpp
 
 // The work of load(pose) -> (force, torque about the body's centre) on a body moved once
 // around pose(s), s from 0 to 2 pi, by the midpoint rule in n steps.
@@ -449,6 +444,123 @@ TEST(ContactPatch, ReferenceSwitchDoesNoWorkAroundALoop) {
                 "m^2), ratio %.2e\n", l.cross, l.tilt, l.shift, w.net, w.gross, w.net / w.gross);
     EXPECT_GT(w.gross, 0.0);
     EXPECT_LT(std::abs(w.net), 5e-4 * w.gross) << "turned " << l.cross << ", tilted " << l.tilt;
+  }
+}
+
+
+// A bar lying across a fixed bar (at the origin) with its end over it: turned by `cross`
+// about z, its bottom tilted by `tilt` about the horizontal axis at `tdir`, its +x end's
+// middle at (ex, ey) seen from above, plus the in-plane offset `shift`, and as high as puts
+// the lowest core corner of that end `sink` into the reach of the fixed bar's top.
+Pose bar_end_over_bar(double cross, double tilt, double tdir, double ex, double ey,
+                      const Vec3& shift, double sink) {
+  const Vec3 h = kArm.shape.core_half_extents;
+  const double reach = 2.0 * kArm.shape.crust;
+  const Mat3 r = (Eigen::AngleAxisd(tilt, Vec3(std::cos(tdir), std::sin(tdir), 0.0)) *
+                  Eigen::AngleAxisd(cross, Vec3::UnitZ())).toRotationMatrix();
+  double low = 1e300;
+  for (int k = 0; k < 4; ++k)
+    low = std::min(low, (r * Vec3(h.x(), k & 1 ? h.y() : -h.y(), k & 2 ? h.z() : -h.z())).z());
+  const Vec3 end = r * Vec3(h.x(), 0.0, 0.0);
+  return Pose{Vec3(ex - end.x() + shift.x(), ey - end.y() + shift.y(),
+                   h.z() + reach - sink - low + shift.z()), r};
+}
+
+TEST(ContactPatch, BedForceIsTheGradientOfItsEnergyAsTheFacesSlide) {
+  // A face lying on a face is a bed of energy U = (k_n / 2A) int p+^2 dA over their
+  // overlap (area A). Where the overlap ends at the other face's edge its area and its
+  // gaps change as the faces slide and turn in their plane, so U has in-plane gradients:
+  // the bed's tangential force (ref_edges_add). Checked: the elastic load on a bar lying
+  // across a bar with its end over it, tilted within the bed (2e-4 to 8e-4 rad), against
+  // central differences of U = bed_ipp / (2 bed_area) in the three translations and the
+  // three rotations about its centre (steps 1e-8 m, 1e-6 rad), eight poses (either bar the
+  // reference, the moving bar's end over the other's middle or over its end). Measured:
+  // every component agrees to 4 or 5 digits; the normal force alone (before) gave in-plane
+  // components of the wrong size or sign (-3.8e-10 for -2.4e-10, 0 for 1.5e-10, 5.7e-10 for
+  // -3.9e-11 per unit k_n). Tolerance 1e-3 of each component plus 1e-8 of the load (the
+  // differences' truncation).
+  struct Case {
+    double cross, tilt, tdir, ex, ey, sink;
+  };
+  const Case cases[] = {{0.5236, 2e-4, 0.0, 0.0, 0.0, 2e-6},       {0.5236, 2e-4, 0.7, 0.0, 0.4e-3, 2e-6},
+                        {1.2, 4e-4, 2.0, 0.005, -0.3e-3, 3e-6},    {0.3, 8e-4, 2.5, -0.004, 0.6e-3, 4e-6},
+                        {0.9, 5e-4, -1.0, 0.002, 0.9e-3, 2e-6},    {2.6, 3e-4, 0.4, 0.0138, 0.2e-3, 2e-6},
+                        {0.7, 6e-4, -2.2, -0.0125, -0.5e-3, 3e-6}, {0.5236, 2e-4, 1.5708, 0.0, 0.0, 2e-6}};
+  const Pose fixed{Vec3::Zero(), Mat3::Identity()};
+  for (const Case& k : cases) {
+    auto contact_at = [&](const Pose& x) {
+      std::int8_t axis = -1;
+      std::uint32_t simplex = 0;
+      NarrowStats st;
+      return piece_contact(kArm, x, kArm, fixed, axis, simplex, st);
+    };
+    const Pose x0 = bar_end_over_bar(k.cross, k.tilt, k.tdir, k.ex, k.ey, Vec3::Zero(), k.sink);
+    const CrustContact c0 = contact_at(x0);
+    ASSERT_EQ(c0.status, ContactStatus::Contact);
+    ASSERT_EQ(c0.w_bed, 1.0);
+    const test::LoadAndGradient lg = test::load_and_bed_gradient(contact_at, x0);
+    const Vec3 &f = lg.f, &t = lg.t, &gf = lg.gf, &gt = lg.gt;
+    const Vec3 f_normal = c0.delta * c0.normal;  // the load without the tangential force
+    const double scale = f.cwiseAbs().maxCoeff(), tscale = t.cwiseAbs().maxCoeff();
+    std::printf("turned %.2f, tilted %.1e, reference %s: force %.4e %.4e %.4e, -grad U %.4e %.4e "
+                "%.4e (normal force alone: in-plane %.4e %.4e); torque %.4e %.4e %.4e, -grad U %.4e "
+                "%.4e %.4e (per unit k_n)\n", k.cross, k.tilt, c0.ref_b ? "fixed bar" : "moving bar",
+                f.x(), f.y(), f.z(), gf.x(), gf.y(), gf.z(), f_normal.x(), f_normal.y(), t.x(), t.y(),
+                t.z(), gt.x(), gt.y(), gt.z());
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_NEAR(f[d], gf[d], 1e-3 * std::abs(gf[d]) + 1e-8 * scale) << "force " << d << ", turned " << k.cross;
+      EXPECT_NEAR(t[d], gt[d], 1e-3 * std::abs(gt[d]) + 1e-8 * tscale) << "torque " << d << ", turned " << k.cross;
+    }
+  }
+}
+
+
+TEST(ContactPatch, BedSlidingOverAnEndDoesNoWorkAroundALoop) {
+  // The same bars: the moving bar's end slid to and fro over the fixed bar (or past its
+  // end) by 0.3 mm while pressed from 1 to 3 um and back, around a loop; tilted within
+  // the bed. Its overlap's area changes as it slides, so the bed's energy has in-plane
+  // gradients. Measured with the normal force alone (printed as "before"): net over gross
+  // work 2.4e-4 to 4.6e-2; with the tangential force at most 1e-9 (the midpoint rule over
+  // 4000 steps, across the contact's opening). Tolerance 1e-6. (A corner just past the
+  // other bar's corner, 0.3 mm beyond its end, is a point contact whose patch appears and
+  // vanishes, 0.3 x 0.3 um, the force jumping as it does: there the loop's ratio fell only
+  // as 1 / steps, 3.4e-5 at 4000 steps.)
+  struct Loop {
+    double cross, tilt, tdir, ex, ey, slide_dir;
+  };
+  const Loop loops[] = {{0.5236, 2e-4, 0.0, 0.0, 0.0, 0.5236},      {1.2, 4e-4, 2.0, 0.004, 0.0, 1.2},
+                        {0.5236, 2e-4, 0.7, 0.002, 0.3e-3, 0.2},    {2.6, 3e-4, 0.4, 0.0128, 0.2e-3, 0.0},
+                        {0.7, 6e-4, -2.2, -0.0125, -0.5e-3, 2.0}};
+  const Pose fixed{Vec3::Zero(), Mat3::Identity()};
+  for (const Loop& l : loops) {
+    auto pose = [&](double s) {
+      const double d = 0.3e-3 * std::cos(s);
+      return bar_end_over_bar(l.cross, l.tilt, l.tdir, l.ex, l.ey,
+                              Vec3(d * std::cos(l.slide_dir), d * std::sin(l.slide_dir), 0.0),
+                              2e-6 + 1e-6 * std::sin(s));
+    };
+    auto load = [&](bool tangential) {
+      return [&, tangential](const Pose& x, Vec3& f, Vec3& t) {
+        std::int8_t axis = -1;
+        std::uint32_t simplex = 0;
+        NarrowStats st;
+        const CrustContact c = piece_contact(kArm, x, kArm, fixed, axis, simplex, st);
+        f = t = Vec3::Zero();
+        if (c.status != ContactStatus::Contact) return;
+        elastic_load_on_a(c, x.position, f, t);
+        if (!tangential) {
+          f = c.delta * c.normal;
+          t = (c.point - x.position).cross(f);
+        }
+      };
+    };
+    const LoopWork w = work_around(pose, load(true), 4000);
+    const LoopWork w0 = work_around(pose, load(false), 4000);
+    std::printf("turned %.2f, tilted %.1e, end at (%.4f, %.4f): net work %.3e, gross %.3e (per unit "
+                "k_n, m^3), ratio %.2e; before %.2e\n", l.cross, l.tilt, l.ex, l.ey, w.net, w.gross,
+                w.net / w.gross, w0.net / w0.gross);
+    EXPECT_GT(w.gross, 0.0);
+    EXPECT_LT(std::abs(w.net), 1e-6 * w.gross) << "turned " << l.cross << ", tilted " << l.tilt;
   }
 }
 

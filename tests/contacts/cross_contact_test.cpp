@@ -178,12 +178,79 @@ TEST(Cross, PressingAndSlidingOverTheSeamDoesNoWork) {
   // energy at 3 um, k_n (3 um)^2 / 2 = 2.0e-6 J. Measured with each contact the bed of
   // its own piece's face (before one bed per plane): 5.3e-7 J flat, 6.1e-7 J tilted.
   const double scale = 4.5e5 * 9e-12 / 2.0;
+  std::printf("seam loop: net work %.3e J flat, %.3e J tilted 8e-4 rad (scale %.3e J)\n",
+              seam_loop_work(0.0), seam_loop_work(8e-4), scale);
   EXPECT_LT(std::abs(seam_loop_work(0.0)), 1e-9 * scale);
-  // Tilted by 8e-4 rad about x (within the bed's tilt window): 4.9e-8 J is left. Each
-  // contact keeps GJK's normal, the two faces' normals differ by the tilt, and the one
-  // over the first arm (whose edge lies buried under the box) takes the box face's:
-  // a tangential force up to F theta. Bounded here by 5 % of the scale.
-  EXPECT_LT(std::abs(seam_loop_work(8e-4)), 0.05 * scale);
+  // Tilted by 8e-4 rad about x (within the bed's tilt window). Before the bed's tangential
+  // force (session 17) 4.9e-8 J was left: each contact pushed along GJK's normal, the two
+  // faces' normals differ by the tilt, and the one over the first arm (whose edge lies
+  // buried under the box) took the box face's, a tangential force up to F theta, while the
+  // bed's energy changed as the box slid off the arm's edge. Now the bed pushes along its
+  // reference face's normal plus its tangential force (contact_patch.hpp, ref_edges_add):
+  // 4.2e-11 J (2e-5 of the scale). Bounded by 1e-4 of the scale.
+  EXPECT_LT(std::abs(seam_loop_work(8e-4)), 1e-4 * scale);
+}
+
+// The work of the elastic force on a cross lying on a cross (at the origin, flat) around a
+// loop: turned by `turn` about z, its bottom tilted by `tilt` about the horizontal axis at
+// `tdir`, its first arm's +x end over (ex, ey) plus 0.3 mm cos s along `slide_dir`, and as
+// low as sinks its lowest point (2 + sin s) um into the other's top, s once around. By the
+// midpoint rule in n steps, each a fresh force evaluation (no friction history).
+double cross_loop_work(double turn, double tilt, double tdir, double ex, double ey, double slide_dir,
+                       int n, double& gross) {
+  const ParticleType ct = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const Quat q = Quat(Eigen::AngleAxisd(tilt, Vec3(std::cos(tdir), std::sin(tdir), 0.0))) *
+                 Quat(Eigen::AngleAxisd(turn, Vec3::UnitZ()));
+  const Mat3 r = q.toRotationMatrix();
+  double low = 1e300;
+  for (const Piece& p : ct.pieces) {
+    const Vec3 h = p.shape.core_half_extents + Vec3::Constant(p.shape.crust);
+    for (int k = 0; k < 8; ++k)
+      low = std::min(low, (r * (p.position + p.rotation * Vec3(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(),
+                                                               k & 4 ? h.z() : -h.z()))).z());
+  }
+  const Piece& arm = ct.pieces[0];
+  const Vec3 end = r * (arm.position + arm.rotation * Vec3(arm.shape.core_half_extents.x() + arm.shape.crust, 0, 0));
+  auto pose = [&](double s) {
+    const double d = 0.3e-3 * std::cos(s);
+    return Vec3(ex - end.x() + d * std::cos(slide_dir), ey - end.y() + d * std::sin(slide_dir),
+                0.0015 - low - (2e-6 + 1e-6 * std::sin(s)));
+  };
+  double net = 0.0;
+  gross = 0.0;
+  const double ds = 2.0 * 3.14159265358979323846 / n;
+  for (int i = 0; i < n; ++i) {
+    const System sys = probe_system(ct, ct, pose((i + 0.5) * ds), q);
+    const double dw = sys.store.f[sys.store.index_of_id[1]].dot(pose((i + 1) * ds) - pose(i * ds));
+    net += dw;
+    gross += std::abs(dw);
+  }
+  return net;
+}
+
+TEST(Cross, CrossSlidingOnACrossDoesNoWorkAroundALoop) {
+  // Two crosses face on face, their arms crossing at 30 to 60 degrees, tilted within the bed
+  // (2e-4, 3e-4 rad): the plane's one bed over the union of their arm pairs' overlaps (the
+  // idle pairs' too). As an arm's end slides over the other cross the union's area changes,
+  // and with it the bed's energy: its tangential force (contact_patch.hpp, ref_edges_add)
+  // must account for that. Measured with the normal force alone (before; seed 1 of the poured
+  // column kept a limit cycle, two crosses face on face doing +1.8e-11 J per 2.25 s): net
+  // over gross work -0.96, -3.2e-2 and -2.7e-2 (800 steps); now 2.3e-7 (the contact opening
+  // and closing: 7e-6 at 800 steps), 1.4e-10 and 1.2e-9. Tolerance 1e-5, 3200 steps.
+  struct Loop {
+    double turn, tilt, tdir, ex, ey, slide_dir;
+  };
+  const Loop loops[] = {{0.5236, 2e-4, 0.0, 0.006, 0.0, 0.5236},
+                        {0.5236, 2e-4, 1.0, 0.006, 0.0005, 2.0},
+                        {1.0, 3e-4, 2.0, 0.0, 0.004, 1.0}};
+  for (const Loop& l : loops) {
+    double gross = 0.0;
+    const double net = cross_loop_work(l.turn, l.tilt, l.tdir, l.ex, l.ey, l.slide_dir, 3200, gross);
+    std::printf("turned %.2f, tilted %.1e: net work %.3e J, gross %.3e J, ratio %.2e\n", l.turn, l.tilt,
+                net, gross, net / gross);
+    EXPECT_GT(gross, 0.0);
+    EXPECT_LT(std::abs(net), 1e-5 * gross) << "turned " << l.turn << ", tilted " << l.tilt;
+  }
 }
 
 TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {

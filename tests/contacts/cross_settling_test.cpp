@@ -204,13 +204,14 @@ t_max = 5.0
   fs::remove_all(dir);
 }
 
-// Seeds 2 to 4. Seed 1 (seeds 1 to 3 until session 16) no longer rests since the bed's energy
-// took its size (face_patch_finish): two crosses lying face on face (ids 24 and 25, arms
-// crossing at 30 degrees, the bed taking all) keep a limit cycle of period 2.25 s at up to
-// 1.1e-7 m/s mean, their arm pair's bed doing +1.8e-11 J of work per cycle against the
-// pile's damping (its normal force): an open defect of the plane's one bed, whose energy
-// depends on sliding through the union's area while it has no tangential elastic force
-// (issue 3, docs/validation.md, "The bed's energy and its sign"). Seeds 2 to 24 rest.
-INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(2, 3, 4));
+// Seeds 1 to 4. Seed 1 did not rest in session 16, once the bed's energy took its size
+// (face_patch_finish): two crosses lying face on face (ids 24 and 25, arms crossing at 30
+// degrees, the bed taking all) kept a limit cycle of period 2.25 s at up to 1.1e-7 m/s mean,
+// their arm pair's bed doing +1.8e-11 J of work per cycle against the pile's damping. The
+// plane's one bed had no tangential elastic force while its energy depends on sliding
+// through the union's area. With that force (session 17, contact_patch.hpp, ref_edges_add)
+// seed 1 rests after 0.528 s, then at 4.5e-13 m/s mean (docs/validation.md, "The bed's
+// tangential force").
+INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(1, 2, 3, 4));
 }  // namespace
 }  // namespace tangle

@@ -12,6 +12,7 @@
 #include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
 #include "support/body_energy.hpp"
+#include "support/contact_load.hpp"
 #include "support/floor.hpp"
 #include "support/probe_system.hpp"
 
@@ -202,6 +203,66 @@ TEST(CylinderPatch, CapOnACapAndOnABoxFeelKnDelta) {
     EXPECT_NEAR(sys.store.f[j].x(), 0.0, 1e-9 * kn_delta);
     EXPECT_NEAR(sys.store.f[j].y(), 0.0, 1e-9 * kn_delta);
     EXPECT_EQ(sys.contacts.active_pair_count(), 1u);
+  }
+}
+
+TEST(CylinderPatch, BedForceIsTheGradientOfItsEnergyAsTheFacesSlide) {
+  // A cap lying on a cap or on a box's face over the other's edge: the overlap is bounded
+  // by the reference's outline (the cap's 16-gon, the face's rectangle), so the bed's
+  // energy has in-plane gradients, its tangential force (contact_patch.hpp, ref_edges_add).
+  // The force on the upper piece against central differences of the bed's energy in the
+  // three translations, tilted within the bed (2e-4 to 6e-4 rad). The cap polygons turn
+  // with the contact (orient_cap: the reference cap's toward the contact point, the
+  // incident's toward the tilt), so the energy also changes by their turning, which no
+  // force accounts for; only a box's face as the reference holds still. Measured: over a
+  // slab's edge (the slab the reference) the force agrees to 5 digits; with a cap the
+  // reference the in-plane components within 0.1 to 6 % (the polygons' turning), the
+  // normal to 5 digits; the normal force alone gave in-plane components off by up to 55 %,
+  // or none where the gradient is 5e-10 per unit k_n (printed as "alone"). Tolerances: 1e-3
+  // of each component plus 1e-8 of the force, 10 % in-plane where a cap is the reference.
+  const Piece coin = coin_type().pieces[0];
+  const Piece slab = box_piece(Vec3(0.01, 0.008, 0.0015), default_crust(0.003));
+  struct Case {
+    const char* name;
+    const Piece *upper, *lower;
+    double dx, dy, tilt, tdir;
+  };
+  const Case cases[] = {{"coin on a coin", &coin, &coin, 0.012, 0.008, 3e-4, 0.4},
+                        {"coin on a coin, nearly over it", &coin, &coin, 0.002, -0.001, 2e-4, 2.0},
+                        {"coin over a slab's edge", &coin, &slab, 0.016, 0.003, 4e-4, -1.0},
+                        {"slab over a coin's rim", &slab, &coin, -0.015, 0.006, 6e-4, 1.1}};
+  const Pose fixed{Vec3::Zero(), Mat3::Identity()};
+  for (const Case& k : cases) {
+    const double top = k.lower->kind == PieceKind::Box ? k.lower->shape.core_half_extents.z()
+                                                       : k.lower->shape.core_half_height;
+    const double half = k.upper->kind == PieceKind::Box ? k.upper->shape.core_half_extents.z()
+                                                        : k.upper->shape.core_half_height;
+    const double reach = k.upper->shape.crust + k.lower->shape.crust;
+    const Mat3 r = Eigen::AngleAxisd(k.tilt, Vec3(std::cos(k.tdir), std::sin(k.tdir), 0.0)).toRotationMatrix();
+    // The upper core's bottom face centre 1 um inside the reach of the lower's top, over
+    // (dx, dy); tilted about it.
+    const Vec3 foot(k.dx, k.dy, top + reach - 1e-6);
+    const Pose x0{foot - r * Vec3(0.0, 0.0, -half), r};
+    auto contact_at = [&](const Pose& x) {
+      std::int8_t axis = -1;
+      std::uint32_t simplex = 0;
+      NarrowStats st;
+      return piece_contact(*k.upper, x, *k.lower, fixed, axis, simplex, st);
+    };
+    const CrustContact c0 = contact_at(x0);
+    ASSERT_EQ(c0.status, ContactStatus::Contact) << k.name;
+    ASSERT_EQ(c0.w_bed, 1.0) << k.name;
+    const test::LoadAndGradient lg = test::load_and_bed_gradient(contact_at, x0);
+    const Vec3 alone = c0.delta * c0.normal;
+    const bool cap_ref = (c0.ref_b ? k.lower : k.upper)->kind == PieceKind::Cylinder;
+    std::printf("%s (reference: %s): force %.4e %.4e %.4e, -grad U %.4e %.4e %.4e, alone %.4e %.4e "
+                "(per unit k_n)\n", k.name, cap_ref ? "a cap" : "the slab", lg.f.x(), lg.f.y(), lg.f.z(),
+                lg.gf.x(), lg.gf.y(), lg.gf.z(), alone.x(), alone.y());
+    const double fs = lg.f.cwiseAbs().maxCoeff();
+    for (int d = 0; d < 3; ++d) {
+      const double rel = d < 2 && cap_ref ? 0.1 : 1e-3;
+      EXPECT_NEAR(lg.f[d], lg.gf[d], rel * std::abs(lg.gf[d]) + 1e-8 * fs) << k.name << ", force " << d;
+    }
   }
 }
 
