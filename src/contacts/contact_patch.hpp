@@ -236,25 +236,27 @@ inline void ref_edges_add(const P& poly, double reach, OnRef on_ref, PatchSums& 
     const PVert& b = poly.p[i + 1 == poly.n ? 0 : i + 1];
     double nu, nv;
     if (!on_ref(a, b, nu, nv)) continue;
-    const double len = std::hypot(b.u - a.u, b.v - a.v);
+    // The edge runs across its normal: its length is the run's part across n (no root).
+    const double du = b.u - a.u, dv = b.v - a.v;
+    const double len = std::abs(nu * dv - nv * du);
     if (!(len > 0.0)) continue;
-    const double mu = 0.5 * (a.u + b.u), mv = 0.5 * (a.v + b.v);
     s.en0u += len * nu;
     s.en0v += len * nv;
-    s.em0 += len * (mu * nv - mv * nu);
-    // p+^2 along the edge (p affine): the part where p > 0, Simpson's rule on p^2 y (a cubic).
-    double pa = reach - a.g, pb = reach - b.g, t0 = 0.0, t1 = 1.0;
+    s.em0 += len * (0.5 * (a.u + b.u) * nv - 0.5 * (a.v + b.v) * nu);
+    // p+^2 along the edge (p affine): over the part where p > 0, in closed form,
+    // int_0^1 (p0 + t dp)^2 (y0 + t dy) dt = y0 (p0^2 + p0 dp + dp^2 / 3)
+    //                                      + dy (p0^2 / 2 + 2 p0 dp / 3 + dp^2 / 4).
+    const double pa = reach - a.g, pb = reach - b.g;
     if (!(pa > 0.0) && !(pb > 0.0)) continue;
+    double t0 = 0.0, t1 = 1.0;
     if (!(pa > 0.0)) t0 = pa / (pa - pb);
     else if (!(pb > 0.0)) t1 = pa / (pa - pb);
-    const double p0 = pa + t0 * (pb - pa), p1 = pa + t1 * (pb - pa), pm = 0.5 * (p0 + p1);
-    const double ls = (t1 - t0) * len;
-    auto u_at = [&](double t) { return a.u + t * (b.u - a.u); };
-    auto v_at = [&](double t) { return a.v + t * (b.v - a.v); };
-    const double tm = 0.5 * (t0 + t1);
-    const double i2 = ls * (p0 * p0 + p0 * p1 + p1 * p1) / 3.0;
-    const double i2u = ls / 6.0 * (p0 * p0 * u_at(t0) + 4.0 * pm * pm * u_at(tm) + p1 * p1 * u_at(t1));
-    const double i2v = ls / 6.0 * (p0 * p0 * v_at(t0) + 4.0 * pm * pm * v_at(tm) + p1 * p1 * v_at(t1));
+    const double p0 = pa + t0 * (pb - pa), dp = (t1 - t0) * (pb - pa), ls = (t1 - t0) * len;
+    const double c0 = p0 * p0 + p0 * dp + dp * dp / 3.0;
+    const double c1 = 0.5 * p0 * p0 + 2.0 * p0 * dp / 3.0 + 0.25 * dp * dp;
+    const double u0 = a.u + t0 * du, v0 = a.v + t0 * dv, su = (t1 - t0) * du, sv = (t1 - t0) * dv;
+    const double i2 = ls * c0;
+    const double i2u = ls * (u0 * c0 + su * c1), i2v = ls * (v0 * c0 + sv * c1);
     s.en2u += i2 * nu;
     s.en2v += i2 * nv;
     s.em2 += i2u * nv - i2v * nu;
@@ -310,7 +312,10 @@ inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bo
   }
   const PolyN<Cap>& a = *cur;
   if (a.n < 3) return;
-  if (bounded && need_edges) ref_edges_add(a, reach, rect_edges(ulo, uhi, vlo, vhi), s);
+  // The reference's outline bounds the overlap only where it clipped the polygon (or a
+  // vertex lies on it: within the bounds, up to them).
+  if (bounded && need_edges && (umax >= uhi || umin <= ulo || vmax >= vhi || vmin <= vlo))
+    ref_edges_add(a, reach, rect_edges(ulo, uhi, vlo, vhi), s);
   double gmax = -1e300;
   for (int i = 0; i < a.n; ++i) gmax = std::max(gmax, a.p[i].g);
   if (need_area) {
@@ -494,28 +499,78 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
 struct LineSums {
   double len = 0, ip = 0, ipu = 0, ipv = 0, ipp = 0;
   double iuu = 0, iuv = 0, ivv = 0;  // int p+ u^2, p+ u v, p+ v^2 ds (the line's moments)
+  // The ends where the reference face's outline cuts the line (line_end_add), in (u, v)
+  // about o: sum of m / |m . t| [1], of (y x m) / |m . t| [m], and the same times p+^2
+  // [m^2], [m^3]; m the outline's outward normal there, t the line's direction.
+  double en0u = 0, en0v = 0, em0 = 0, en2u = 0, en2v = 0, em2 = 0;
 };
+
+// The line bed's tangential force. Its energy U = (k_n / 2l) int p+^2 ds over the part of
+// the incident edge that lies over the reference face (length l) changes as the edge
+// slides in the plane wherever the reference's outline cuts it: an in-plane motion leaves
+// every point's height over the (flat) reference alone, but the cut moves along the edge,
+// by -(V . m) / (m . t) for an outline of outward normal m. So
+//   dU = -(k_n / 2l) sum_{cuts} (p+^2 - <p+^2>) V . m / |m . t|,  <p+^2> = int p+^2 / l,
+// and the incident core feels (k_n / 2l) (p+^2 - <p+^2>) m / |m . t| at each cut (the
+// reference its opposite), the line's form of the bed's (ref_edges_add).
+// Adds the cut at (u, v) with penetration p, outward normal (nu, nv) and line direction
+// (tu, tv) (units); `len_part` and `p_part`: whether it counts in the length's and in the
+// p+^2 sums (a split face takes them from different clips, incident_line_bed).
+inline void line_end_add(double u, double v, double p, double nu, double nv, double tu, double tv,
+                         bool len_part, bool p_part, LineSums& s) {
+  const double mt = std::abs(nu * tu + nv * tv);
+  if (!(mt > 1e-6)) return;  // the line along the outline: no cut to move
+  const double w = 1.0 / mt, cross = u * nv - v * nu;
+  if (len_part) {
+    s.en0u += w * nu;
+    s.en0v += w * nv;
+    s.em0 += w * cross;
+  }
+  if (p_part && p > 0.0) {
+    const double w2 = w * p * p;
+    s.en2u += w2 * nu;
+    s.en2v += w2 * nv;
+    s.em2 += w2 * cross;
+  }
+}
 
 // Adds the segment a -> b (reference coordinates) clipped to the rectangle
 // [ulo, uhi] x [vlo, vhi] (bounded) and to p = reach - g >= 0: its clipped length
 // (before the p clip) to len, the integrals of p+, p+ u, p+ v and p+^2 along it.
+// `ends`: add the cuts by the rectangle's outline (line_end_add) to the length's and to the
+// p+^2 sums (len_part, p_part).
 inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b, double ulo,
-                     double uhi, double vlo, double vhi, bool bounded, double reach, LineSums& s) {
+                     double uhi, double vlo, double vhi, bool bounded, double reach, LineSums& s,
+                     bool len_part = false, bool p_part = false) {
   double t0 = 0.0, t1 = 1.0;
+  int c0 = -1, c1 = -1;  // the bound that cut at t0, t1 (0: u <= uhi, 1: u >= ulo, 2, 3: v)
   const double du = b.u - a.u, dv = b.v - a.v, dg = b.g - a.g;
-  auto keep = [&](double pt, double q) {  // keep the t with pt t <= q
+  auto keep = [&](double pt, double q, int which) {  // keep the t with pt t <= q
     if (pt == 0.0) return q >= 0.0;
     const double r = q / pt;
-    if (pt > 0.0) t1 = std::min(t1, r);
-    else t0 = std::max(t0, r);
+    if (pt > 0.0) {
+      if (r < t1) t1 = r, c1 = which;
+    } else if (r > t0) {
+      t0 = r, c0 = which;
+    }
     return t0 < t1;
   };
-  if (bounded && !(keep(du, uhi - a.u) && keep(-du, a.u - ulo) && keep(dv, vhi - a.v) &&
-                   keep(-dv, a.v - vlo)))
+  if (bounded && !(keep(du, uhi - a.u, 0) && keep(-du, a.u - ulo, 1) && keep(dv, vhi - a.v, 2) &&
+                   keep(-dv, a.v - vlo, 3)))
     return;
   const double full = std::hypot(du, dv);
   s.len += (t1 - t0) * full;
-  if (!keep(dg, reach - a.g)) return;
+  if ((len_part || p_part) && full > 0.0) {
+    static constexpr double kNu[4] = {1.0, -1.0, 0.0, 0.0}, kNv[4] = {0.0, 0.0, 1.0, -1.0};
+    for (int end = 0; end < 2; ++end) {
+      const int which = end ? c1 : c0;
+      if (which < 0) continue;
+      const double t = end ? t1 : t0;
+      line_end_add(a.u + t * du, a.v + t * dv, reach - (a.g + t * dg), kNu[which], kNv[which],
+                   du / full, dv / full, len_part, p_part, s);
+    }
+  }
+  if (!keep(dg, reach - a.g, -1)) return;
   const double l = (t1 - t0) * full;
   const double p0 = reach - (a.g + t0 * dg), p1 = reach - (a.g + t1 * dg);
   const double u0 = a.u + t0 * du, u1 = a.u + t1 * du, v0 = a.v + t0 * dv, v1 = a.v + t1 * dv;
@@ -567,6 +622,9 @@ struct LinePart {
   // The second moment of p+ along the edge about `point` [m^2] (world): its springs'
   // dashpots resist the edge's rocking about the in-plane axis across it.
   PatchMoments moments;
+  // The line bed's tangential force on the incident core per unit k_n [m^2] and its moment
+  // about `point` [m^3] (line_end_add), world; e the reference's normal toward the incident.
+  Vec3 tan_force = Vec3::Zero(), tan_torque = Vec3::Zero(), e = Vec3::Zero();
 };
 
 // The face of box core `hi` (pose xi) whose outward normal is most opposed to e, as
@@ -679,6 +737,7 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
                           const Vec3& ev, const Vec3& e, double reach, double crust_ref,
                           double crust_inc) {
   LinePart l;
+  l.e = e;
   const double ws = bed_weight(slope);
   if (!(ws > 0.0) || !(len_norm > 0.0)) return l;
   const patch_detail::PVert& c = ea.g <= eb.g ? ea : eb;  // the deepest corner
@@ -702,6 +761,11 @@ inline LinePart line_part(const LineSums& s, double len_norm, double slope,
     l.energy = 0.5 * s.ipp / len_norm;
     l.moments = plane_moments_to_world(std::max(s.iuu / s.ip - cu * cu, 0.0), s.iuv / s.ip - cu * cv,
                                        std::max(s.ivv / s.ip - cv * cv, 0.0), eu, ev);
+    // (1 / 2l) (sum p+^2 m / |m.t| - <p+^2> sum m / |m.t|), its moment about the point.
+    const double k2 = 0.5 / len_norm, k0 = k2 * s.ipp / len_norm;
+    const double fu = k2 * s.en2u - k0 * s.en0u, fv = k2 * s.en2v - k0 * s.en0v;
+    l.tan_force = fu * eu + fv * ev;
+    l.tan_torque = ((k2 * s.em2 - k0 * s.em0) - (cu * fv - cv * fu)) * eu.cross(ev);
   } else {
     l.point = o + c.u * eu + c.v * ev;  // carries nothing (delta 0)
   }
@@ -746,12 +810,19 @@ inline LinePart incident_line_bed(const Vec3& o, const Vec3& eu, const Vec3& ev,
   for (int i = 0; i < n_pieces; ++i) {
     deepest_edge(inc[i], ea, eb);
     for (int r = 0; r < n_ref; ++r)
-      line_add(ea, eb, lo[r][0], up[r][0], lo[r][1], up[r][1], bounded, reach, ls);
+      line_add(ea, eb, lo[r][0], up[r][0], lo[r][1], up[r][1], bounded, reach, ls, !split, true);
   }
   patch_detail::PVert other;
   const double slope = deepest_edge(whole, ea, eb, &other);
-  if (split) line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw);
-  else lw = ls;
+  if (split) {
+    // The length (and its cuts) over the whole edge and face, p+^2 over the pieces.
+    line_add(ea, eb, wlo[0], wup[0], wlo[1], wup[1], bounded, reach, lw, true, false);
+    ls.en0u = lw.en0u;
+    ls.en0v = lw.en0v;
+    ls.em0 = lw.em0;
+  } else {
+    lw = ls;
+  }
   return line_part(ls, lw.len, slope, ea, eb, other, o, eu, ev, e, reach, crust_ref, crust_inc);
 }
 
@@ -808,6 +879,16 @@ inline double apply_patch(const PatchGeometry& g, const LinePart& line, double w
     c.point = (fb * g.point + fl * line.point + fc * c.point) / delta;
   } else {
     c.point = (wd * g.point + wl * line.point + wc * c.point);
+  }
+  if (wl > 0.0 && fl > 0.0) {
+    // The line bed's tangential force (line_end_add), and its force's part across the
+    // reference normal taken back (it pushes along e, GJK's normal may lie off it): on A,
+    // at the point (c.blend_force), with the couple on the incident core (c.blend_torque).
+    const double sg = c.ref_b ? 1.0 : -1.0;
+    const Vec3 e_ba = sg * line.e;
+    const Vec3 f_inc = wl * line.tan_force;
+    c.blend_force += sg * f_inc - fl * (c.normal - c.normal.dot(e_ba) * e_ba);
+    c.blend_torque += wl * line.tan_torque + (line.point - c.point).cross(f_inc);
   }
   c.delta = delta;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
@@ -1090,11 +1171,14 @@ inline constexpr double kRefTieBand = 0.01;
   const double coef = -(ea - eb) * dsig;  // -dE / d (gap_a - gap_b)
   const Vec3 force = coef * (-sna - snb);
   const Vec3 torque = coef * (sna.cross(vb - xa.position) - (va - xa.position).cross(snb));
-  c.blend_force = force;
+  // The views' own forces on A (their line beds' tangential forces) at their points.
+  const Vec3 fa_view = sig * pa.blend_force, fb_view = (1.0 - sig) * pb.blend_force;
+  c.blend_force = force + fa_view + fb_view;
   // apply() adds the force at the contact point; the rest of A's torque as a couple.
   const Vec3 tau = sig * (pa.ref_b ? pa.blend_torque : Vec3(-pa.blend_torque)) +
                    (1.0 - sig) * (pb.ref_b ? pb.blend_torque : Vec3(-pb.blend_torque)) + torque -
-                   (c.point - xa.position).cross(force);
+                   (c.point - xa.position).cross(force) + (pa.point - c.point).cross(fa_view) +
+                   (pb.point - c.point).cross(fb_view);
   c.blend_torque = c.ref_b ? tau : Vec3(-tau);
 }
 
@@ -1394,16 +1478,25 @@ inline void cap_edge(double rc, int k, double& cu, double& cv, double& d) {
 
 // The segment a -> b clipped to a cap's polygon (radius rc, in its own (u, v)); false if
 // nothing is left.
-inline bool clip_segment_to_cap(double rc, PVert& a, PVert& b) {
+// k0, k1 (when given): the edge that cut at a, at b (-1: none).
+inline bool clip_segment_to_cap(double rc, PVert& a, PVert& b, int* k0 = nullptr, int* k1 = nullptr) {
   double t0 = 0.0, t1 = 1.0;
+  int c0 = -1, c1 = -1;
   for (int k = 0; k < kCapSides; ++k) {
     double cu, cv, d;
     cap_edge(rc, k, cu, cv, d);
     const double fa = cu * a.u + cv * a.v - d, fb = cu * b.u + cv * b.v - d;
     if (fa > 0.0 && fb > 0.0) return false;
-    if (fa > 0.0) t0 = std::max(t0, fa / (fa - fb));
-    else if (fb > 0.0) t1 = std::min(t1, fa / (fa - fb));
+    if (fa > 0.0) {
+      const double t = fa / (fa - fb);
+      if (t > t0) t0 = t, c0 = k;
+    } else if (fb > 0.0) {
+      const double t = fa / (fa - fb);
+      if (t < t1) t1 = t, c1 = k;
+    }
   }
+  if (k0) *k0 = c0;
+  if (k1) *k1 = c1;
   if (!(t0 < t1)) return false;
   const PVert a0 = a;
   auto at = [&](double t) {
@@ -1540,9 +1633,22 @@ inline void round_pair_patch(const ConvexPiece& pa, const Pose& xa, const Convex
   auto line_over_face = [&](PVert a, PVert b, const PVert& other, double slope) {
     LineSums ls;
     if (ref_cap) {
-      if (clip_segment_to_cap(rf.radius, a, b)) line_add(a, b, 0.0, 0.0, 0.0, 0.0, false, reach, ls);
+      int k0, k1;
+      if (clip_segment_to_cap(rf.radius, a, b, &k0, &k1)) {
+        line_add(a, b, 0.0, 0.0, 0.0, 0.0, false, reach, ls);
+        const double run = std::hypot(b.u - a.u, b.v - a.v);
+        for (int end = 0; end < 2 && run > 0.0; ++end) {
+          const int k = end ? k1 : k0;
+          if (k < 0) continue;
+          const PVert& q = end ? b : a;
+          double cu, cv, d;
+          cap_edge(rf.radius, k, cu, cv, d);
+          line_end_add(q.u, q.v, reach - q.g, cu, cv, (b.u - a.u) / run, (b.v - a.v) / run, true,
+                       true, ls);
+        }
+      }
     } else {
-      line_add(a, b, -rf.h1, rf.h1, -rf.h2, rf.h2, true, reach, ls);
+      line_add(a, b, -rf.h1, rf.h1, -rf.h2, rf.h2, true, reach, ls, true, true);
     }
     return line_part(ls, ls.len, slope, a, b, other, o, eu, ev, e, reach, crust_ref, crust_inc);
   };

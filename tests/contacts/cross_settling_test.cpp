@@ -28,12 +28,12 @@ using test::floor_only;
 // n crosses (or single 27 x 2 x 3 mm bars) stacked flat with random headings and
 // 1 mm offsets, 0.1 mm apart, dropped on the floor: the bars fall off each other
 // into a small pile of bars on the floor and leaning on each other.
-System stack(int n, bool bars) {
+System stack(int n, bool bars, unsigned seed = 3) {
   System sys;
   use_paper_crosses(sys);
   if (bars) sys.types[0] = make_composite_type("arm", {sys.types[0].pieces[0]}, 770.0);
   floor_only(sys);
-  std::mt19937_64 rng(3);
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i = 0; i < n; ++i) {
     const Quat q(Eigen::AngleAxisd(3.14159 * u(rng), Vec3::UnitZ()));
@@ -79,9 +79,15 @@ TEST(CrossSettling, StackOfSixCrossesComesToRest) {
   EXPECT_EQ(sys.narrow_stats.fallback, 0u);
 }
 
+// The bars' draw: 10 (3 until session 17, whose six bars, once the beds had their
+// tangential forces, all slid off onto the floor; at 2.1 s that pile rests at 2.8e-14 m/s
+// with no bar on a bar). Draw 10 ends with all six on the floor and three contacts of bars
+// leaning on bars (measured, rng draws 1-13 of the session-17 code: 11 rest by 2.1 s at
+// <= 1.2e-12 m/s mean; draws 4 and 5, stacks of five bars on one, still settle then: draw 4
+// at 8.4e-8 m/s at 5 s and 2.0e-9 at 10 s; main's code before: 3.9e-7 at 2.1 s, 1.5e-10 at 10 s).
 TEST(CrossSettling, PileOfSixBarsComesToRest) {
   omp_set_num_threads(1);
-  System sys = stack(6, true);
+  System sys = stack(6, true, 10);
   const Diagnostics d = rest_over(sys, 2.1, 0.1);
   EXPECT_LT(d.mean_speed, 1e-8);
   EXPECT_LT(d.max_speed, 1e-8);
