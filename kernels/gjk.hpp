@@ -26,6 +26,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "kernels/convex_shapes.hpp"
@@ -470,6 +471,10 @@ struct PatchMoments {
   void scale(double w) { xx *= w; xy *= w; xz *= w; yy *= w; yz *= w; zz *= w; }
 };
 
+// (Its implicit copy copies edge_bytes whether set or not, which unsigned char may do; GCC's
+// -Wmaybe-uninitialized flags each such copy, so it is off for this struct.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 struct CrustContact {
   ContactStatus status = ContactStatus::Separated;
   bool patch = false;          // a polytope contact whose patch torques apply (moments may be 0)
@@ -497,17 +502,39 @@ struct CrustContact {
   Vec3 blend_force = Vec3::Zero();
   // The bed's tangential elastic force on A and its moment about the point, per unit k_n
   // (contact_patch.hpp, ref_edges_add): edge_k2 edge_n2 - edge_k0 edge_n0 [m^2], and
-  // edge_k2 edge_m2 - edge_k0 edge_m0 [m^3]. The reference edges' sums edge_n2, edge_m2
+  // edge_k2 edge_m2 - edge_k0 edge_m0 [m^3] (edge_force, edge_torque). The reference edges'
+  // sums edge_n2, edge_m2
   // carry the bed's weight; edge_k2 = 1 / (2 A), edge_k0 = <p+^2> / (2 A) with A and
   // <p+^2> the bed's (the plane's one bed, system.cpp, sets them for the union); bed_ipp
   // is the bed's w_bed int p+^2 dA [m^4]. All 0 where there is no bounded bed.
   // The bed pushes along the reference face's normal, not along `normal` (GJK's, which may
   // lie off it by up to the faces' tilt): edge_n2 also takes back the bed's force's part
   // across the reference normal (set_bed_edges).
+  // The four sums (edge(kEdgeN0) ...) are set where edge_k2 is (set_bed_edges) and read
+  // only there: elsewhere their bytes are left unset (zeroing them for every piece pair,
+  // most of which never touch, cost about 4 % of the dense cross step), so they are kept as
+  // bytes, which may be copied unset.
   double bed_ipp = 0.0, edge_k0 = 0.0, edge_k2 = 0.0;
-  Vec3 edge_n0 = Vec3::Zero(), edge_m0 = Vec3::Zero(), edge_n2 = Vec3::Zero(),
-       edge_m2 = Vec3::Zero();
+  enum EdgeSum : int { kEdgeN0 = 0, kEdgeM0 = 1, kEdgeN2 = 2, kEdgeM2 = 3 };
+  Vec3 edge(int k) const {
+    Vec3 v;
+    std::memcpy(v.data(), edge_bytes + k * sizeof(double[3]), sizeof(double[3]));
+    return v;
+  }
+  void set_edge(int k, const Vec3& v) {
+    std::memcpy(edge_bytes + k * sizeof(double[3]), v.data(), sizeof(double[3]));
+  }
+  // The bed's tangential force on A and its moment about the point, per unit k_n (0 where
+  // edge_k2 is).
+  Vec3 edge_force() const {
+    return edge_k2 > 0.0 ? Vec3(edge_k2 * edge(kEdgeN2) - edge_k0 * edge(kEdgeN0)) : Vec3::Zero();
+  }
+  Vec3 edge_torque() const {
+    return edge_k2 > 0.0 ? Vec3(edge_k2 * edge(kEdgeM2) - edge_k0 * edge(kEdgeM0)) : Vec3::Zero();
+  }
+  unsigned char edge_bytes[4 * sizeof(double[3])];
 };
+#pragma GCC diagnostic pop
 
 // Crust contact from the core distance: contact when d < r_a + r_b, overlap
 // delta = r_a + r_b - d, normal along the closest-point direction, and C the midpoint

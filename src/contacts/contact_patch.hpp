@@ -916,12 +916,12 @@ inline void set_bed_edges(const PatchGeometry& g, double wd, bool on_a, const Ve
   const Vec3 e_ba = sg * e;  // from B to A, as the contact's normal
   const Vec3 across = c.normal - c.normal.dot(e_ba) * e_ba;
   const Vec3 arm = g.point - c.point;
-  c.edge_n0 = sg * g.edge_n0;
-  c.edge_m0 = sg * (g.edge_m0 + arm.cross(g.edge_n0));
+  c.set_edge(CrustContact::kEdgeN0, sg * g.edge_n0);
+  c.set_edge(CrustContact::kEdgeM0, sg * (g.edge_m0 + arm.cross(g.edge_n0)));
   // (1 / 2A) edge_n2 - ... is the force per unit k_n: the bed's part across e, wd int p+ / A, is
   // 2 wd int p+ across in edge_n2's units.
-  c.edge_n2 = (sg * wd) * g.edge_n2 - (2.0 * wd * g.mean_p * g.area) * across;
-  c.edge_m2 = (sg * wd) * (g.edge_m2 + arm.cross(g.edge_n2));
+  c.set_edge(CrustContact::kEdgeN2, (sg * wd) * g.edge_n2 - (2.0 * wd * g.mean_p * g.area) * across);
+  c.set_edge(CrustContact::kEdgeM2, (sg * wd) * (g.edge_m2 + arm.cross(g.edge_n2)));
   c.bed_ipp = wd * g.ipp;
   c.edge_k2 = 0.5 / g.area;
   c.edge_k0 = c.bed_ipp * c.edge_k2 / g.area;
@@ -1106,7 +1106,7 @@ inline double box_box_patch_view(const Vec3& ha, const Pose& xa, double ra, cons
   }
   const Vec3 dwd = wd == 1.0 ? Vec3::Zero() : bed_weight_gradient(e, inc.outward, s_faces, w_face);
   const double energy = apply_patch(g, line, w_face, w_face, wd, dwd, c);
-  if (wd > 0.0) set_bed_edges(g, wd, ref_b, e, c);
+  set_bed_edges(g, wd, ref_b, e, c);  // (with wd = 0 a zero force: the plane's bed may take it)
   c.bed_ip = std::abs(sums.integral_p());
   c.bed_area = sums.area;
   c.bed_moments = g.moments;
@@ -1148,14 +1148,29 @@ inline constexpr double kRefTieBand = 0.01;
                           (pb.bed_area > 0.0 ? (1.0 - sig) * pb.w_bed * pb.bed_ip / pb.bed_area : 0.0);
   c.bed_area = sig * pa.bed_area + (1.0 - sig) * pb.bed_area;
   c.bed_ip = c.w_bed > 0.0 ? bed_part * c.bed_area / c.w_bed : 0.0;
-  // The reference edges' sums, their moments taken about the blended point.
+  // The reference edges' sums, their moments taken about the blended point (a view without
+  // a bed has none: its sums are not set).
+  const double sa = pa.edge_k2 > 0.0 ? sig : 0.0, sb = pb.edge_k2 > 0.0 ? 1.0 - sig : 0.0;
   auto mix_edge = [&](const Vec3& na, const Vec3& ma, const Vec3& nb, const Vec3& mb, Vec3& n_out,
                       Vec3& m_out) {
-    n_out = sig * na + (1.0 - sig) * nb;
-    m_out = sig * (ma + (pa.point - c.point).cross(na)) + (1.0 - sig) * (mb + (pb.point - c.point).cross(nb));
+    n_out = m_out = Vec3::Zero();
+    if (sa > 0.0) {
+      n_out += sa * na;
+      m_out += sa * (ma + (pa.point - c.point).cross(na));
+    }
+    if (sb > 0.0) {
+      n_out += sb * nb;
+      m_out += sb * (mb + (pb.point - c.point).cross(nb));
+    }
   };
-  mix_edge(pa.edge_n0, pa.edge_m0, pb.edge_n0, pb.edge_m0, c.edge_n0, c.edge_m0);
-  mix_edge(pa.edge_n2, pa.edge_m2, pb.edge_n2, pb.edge_m2, c.edge_n2, c.edge_m2);
+  using CC = CrustContact;
+  for (int k : {CC::kEdgeN0, CC::kEdgeN2}) {
+    Vec3 n, m;
+    mix_edge(sa > 0.0 ? pa.edge(k) : Vec3::Zero(), sa > 0.0 ? pa.edge(k + 1) : Vec3::Zero(),
+             sb > 0.0 ? pb.edge(k) : Vec3::Zero(), sb > 0.0 ? pb.edge(k + 1) : Vec3::Zero(), n, m);
+    c.set_edge(k, n);
+    c.set_edge(k + 1, m);
+  }
   c.bed_ipp = sig * pa.bed_ipp + (1.0 - sig) * pb.bed_ipp;
   c.edge_k2 = c.bed_area > 0.0 ? 0.5 / c.bed_area : 0.0;
   c.edge_k0 = c.bed_area > 0.0 ? c.bed_ipp * c.edge_k2 / c.bed_area : 0.0;

@@ -709,8 +709,11 @@ void System::generic_contacts(NarrowStats& st) {
       double idle = 0.0;
       if (wd > 0.0) {
         CrustContact& cf = cc[first_bed];
+        Vec3 n0 = cf.edge(CrustContact::kEdgeN0), m0 = cf.edge(CrustContact::kEdgeM0);
         idle = idle_overlap(cc, k0, nk, ta, tb, plane_a[i], plane_b[i], cc[i].face_a, cc[i].face_b,
-                            cf.edge_n0, cf.edge_m0, cf.point);
+                            n0, m0, cf.point);
+        cf.set_edge(CrustContact::kEdgeN0, n0);
+        cf.set_edge(CrustContact::kEdgeM0, m0);
       }
       if (m < 2 && !(idle > 0.0)) continue;
       area += idle;
@@ -797,8 +800,8 @@ void System::generic_contacts(NarrowStats& st) {
       // The bed's tangential elastic force on A and its moment (contact_patch.hpp,
       // ref_edges_add), its opposite on B at the same points.
       if (c.edge_k2 > 0.0) {
-        f_blend += coef.kn * (c.edge_k2 * c.edge_n2 - c.edge_k0 * c.edge_n0);
-        torque += coef.kn * (c.edge_k2 * c.edge_m2 - c.edge_k0 * c.edge_m0);
+        f_blend += coef.kn * c.edge_force();
+        torque += coef.kn * c.edge_torque();
       }
     }
     // A duplicate's share (merge weights above): the history evolves unscaled, the
@@ -885,11 +888,14 @@ void System::generic_contacts(NarrowStats& st) {
           if (c.status != ContactStatus::Contact) continue;
           if (c.face_a >= 0 && c.bed_area > 0.0 && c.w_bed > 0.0) {
             const PairContact& pc = cs.pairs[k];
+            Vec3 n0 = c.edge(CrustContact::kEdgeN0), m0 = c.edge(CrustContact::kEdgeM0);
             const double idle =
                 idle_overlap(cc, k0, k1 - k0, ta, tb, ta.pieces[pc.pa].face_plane[c.face_a],
-                             tb.pieces[pc.pb].face_plane[c.face_b], c.face_a, c.face_b, c.edge_n0,
-                             c.edge_m0, c.point);
+                             tb.pieces[pc.pb].face_plane[c.face_b], c.face_a, c.face_b, n0, m0,
+                             c.point);
             if (idle > 0.0) {
+              c.set_edge(CrustContact::kEdgeN0, n0);
+              c.set_edge(CrustContact::kEdgeM0, m0);
               const double area = c.bed_area + idle;
               share_plane_bed(c, area, c.bed_ipp / area, c.w_bed,
                               1.0 - buried_in_other_piece(c, pc, ta, tb));

@@ -14,9 +14,8 @@ namespace tangle::test {
 // force and the bed's tangential force, at the point, and the torque about x_a with A's
 // couple of the blend (its torque acts on the incident core) and the bed's.
 inline void elastic_load_on_a(const CrustContact& c, const Vec3& x_a, Vec3& f, Vec3& t) {
-  f = c.delta * c.normal + c.blend_force + (c.edge_k2 * c.edge_n2 - c.edge_k0 * c.edge_n0);
-  t = (c.point - x_a).cross(f) + (c.ref_b ? 1.0 : -1.0) * c.blend_torque +
-      (c.edge_k2 * c.edge_m2 - c.edge_k0 * c.edge_m0);
+  f = c.delta * c.normal + c.blend_force + c.edge_force();
+  t = (c.point - x_a).cross(f) + (c.ref_b ? 1.0 : -1.0) * c.blend_torque + c.edge_torque();
 }
 
 // A contact's bed energy per unit k_n, w_bed (1 / 2A) int p+^2 dA (where the bed takes all,
