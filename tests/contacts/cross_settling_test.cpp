@@ -147,31 +147,7 @@ TEST_P(PouredColumn, ThirtyCrossesComeToRestAndStay) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path file = dir / "column.toml";
-  std::ofstream(file) << "[simulation]\ndt = 2.5e-6\nseed = " << GetParam() << R"(
-
-[[particles]]
-name = "cross"
-shape = "cross"
-density = 770.0
-)" << test::kTable1Materials << R"(
-[box]
-length = 0.05
-width = 0.05
-height = 0.20
-
-[fill]
-type = "cross"
-count = 30
-
-[pour]
-batch = 20
-interval = 0.03
-band = 0.04
-
-[settle]
-rest_speed = 1e-9
-t_max = 5.0
-)";
+  std::ofstream(file) << test::poured_column_case(GetParam(), 5.0);
   CaseConfig c = load_case(file.string());
   c.output_dir = (dir / "run").string();
   RunOptions opt;
@@ -216,7 +192,7 @@ t_max = 5.0
 // their arm pair's bed doing +1.8e-11 J of work per cycle against the pile's damping. The
 // plane's one bed had no tangential elastic force while its energy depends on sliding
 // through the union's area. With that force (session 17, contact_patch.hpp, ref_edges_add)
-// seed 1 rests after 0.528 s, then at 4.5e-13 m/s mean (docs/validation.md, "The bed's
+// seed 1 rests after 0.541 s, then at 4.9e-13 m/s mean (docs/validation.md, "The bed's
 // tangential force").
 INSTANTIATE_TEST_SUITE_P(CrossSettling, PouredColumn, ::testing::Values(1, 2, 3, 4));
 }  // namespace
