@@ -266,14 +266,20 @@ inline void ref_edges_add(const P& poly, double reach, OnRef on_ref, PatchSums& 
 // The edges of a polygon clipped to the rectangle [ulo, uhi] x [vlo, vhi] (clip_axis sets
 // a crossing's clipped coordinate to the bound itself, so an edge on the rectangle's
 // outline has both ends exactly on one bound).
+// The rectangle's bounds u <= uhi, u >= ulo, v <= vhi, v >= vlo, in this order (rect_edges,
+// line_add): their outward normals.
+inline constexpr double kRectNu[4] = {1.0, -1.0, 0.0, 0.0}, kRectNv[4] = {0.0, 0.0, 1.0, -1.0};
+
 inline auto rect_edges(double ulo, double uhi, double vlo, double vhi) {
   return [=](const patch_detail::PVert& a, const patch_detail::PVert& b, double& nu, double& nv) {
-    nu = nv = 0.0;
-    if (a.u == uhi && b.u == uhi) nu = 1.0;
-    else if (a.u == ulo && b.u == ulo) nu = -1.0;
-    else if (a.v == vhi && b.v == vhi) nv = 1.0;
-    else if (a.v == vlo && b.v == vlo) nv = -1.0;
+    int k;
+    if (a.u == uhi && b.u == uhi) k = 0;
+    else if (a.u == ulo && b.u == ulo) k = 1;
+    else if (a.v == vhi && b.v == vhi) k = 2;
+    else if (a.v == vlo && b.v == vlo) k = 3;
     else return false;
+    nu = kRectNu[k];
+    nv = kRectNv[k];
     return true;
   };
 }
@@ -543,7 +549,7 @@ inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b,
                      double uhi, double vlo, double vhi, bool bounded, double reach, LineSums& s,
                      bool len_part = false, bool p_part = false) {
   double t0 = 0.0, t1 = 1.0;
-  int c0 = -1, c1 = -1;  // the bound that cut at t0, t1 (0: u <= uhi, 1: u >= ulo, 2, 3: v)
+  int c0 = -1, c1 = -1;  // the bound that cut at t0, t1 (kRectNu's order)
   const double du = b.u - a.u, dv = b.v - a.v, dg = b.g - a.g;
   auto keep = [&](double pt, double q, int which) {  // keep the t with pt t <= q
     if (pt == 0.0) return q >= 0.0;
@@ -561,12 +567,11 @@ inline void line_add(const patch_detail::PVert& a, const patch_detail::PVert& b,
   const double full = std::hypot(du, dv);
   s.len += (t1 - t0) * full;
   if ((len_part || p_part) && full > 0.0) {
-    static constexpr double kNu[4] = {1.0, -1.0, 0.0, 0.0}, kNv[4] = {0.0, 0.0, 1.0, -1.0};
     for (int end = 0; end < 2; ++end) {
       const int which = end ? c1 : c0;
       if (which < 0) continue;
       const double t = end ? t1 : t0;
-      line_end_add(a.u + t * du, a.v + t * dv, reach - (a.g + t * dg), kNu[which], kNv[which],
+      line_end_add(a.u + t * du, a.v + t * dv, reach - (a.g + t * dg), kRectNu[which], kRectNv[which],
                    du / full, dv / full, len_part, p_part, s);
     }
   }

@@ -558,17 +558,7 @@ TEST(ContactPatch, LineBedForceIsTheGradientOfItsEnergyAsTheEdgeSlides) {
     ASSERT_EQ(c0.w_bed, 0.0);
     Vec3 f, t, gf, gt;
     elastic_load_on_a(c0, x0.position, f, t);
-    const double ht = 1e-8, hr = 1e-6;
-    for (int d = 0; d < 3; ++d) {
-      Pose xp = x0, xm = x0;
-      xp.position[d] += ht;
-      xm.position[d] -= ht;
-      gf[d] = -(energy(xp) - energy(xm)) / (2.0 * ht);
-      const Mat3 rp = Eigen::AngleAxisd(hr, Vec3::Unit(d)).toRotationMatrix();
-      xp = Pose{x0.position, rp * x0.rotation};
-      xm = Pose{x0.position, rp.transpose() * x0.rotation};
-      gt[d] = -(energy(xp) - energy(xm)) / (2.0 * hr);
-    }
+    test::energy_gradient(energy, x0, gf, gt);
     const Vec3 alone = c0.delta * c0.normal;
     std::printf("turned %.2f: force %.4e %.4e %.4e, -grad U %.4e %.4e %.4e (alone: in-plane %.4e %.4e); "
                 "torque %.4e %.4e %.4e, -grad U %.4e %.4e %.4e (per unit k_n)\n", k.cross, f.x(), f.y(),

@@ -22,26 +22,33 @@ inline void elastic_load_on_a(const CrustContact& c, const Vec3& x_a, Vec3& f, V
 // the contact's whole elastic energy).
 inline double bed_energy(const CrustContact& c) { return c.bed_ipp * c.edge_k2; }
 
-// The load on A of contact_at(x0) and minus the gradient of bed_energy(contact_at(x)) about
-// x0, in the three translations (step ht) and the three rotations about A's centre (hr).
-struct LoadAndGradient {
-  Vec3 f, t, gf, gt;
-};
-template <class ContactAt>
-LoadAndGradient load_and_bed_gradient(ContactAt contact_at, const Pose& x0, double ht = 1e-8,
-                                      double hr = 1e-6) {
-  LoadAndGradient r;
-  elastic_load_on_a(contact_at(x0), x0.position, r.f, r.t);
+// Minus the gradient of energy(x) about x0 by central differences, in the three
+// translations (step ht) into gf and the three rotations about A's centre (hr) into gt.
+template <class Energy>
+void energy_gradient(Energy energy, const Pose& x0, Vec3& gf, Vec3& gt, double ht = 1e-8,
+                     double hr = 1e-6) {
   for (int d = 0; d < 3; ++d) {
     Pose xp = x0, xm = x0;
     xp.position[d] += ht;
     xm.position[d] -= ht;
-    r.gf[d] = -(bed_energy(contact_at(xp)) - bed_energy(contact_at(xm))) / (2.0 * ht);
+    gf[d] = -(energy(xp) - energy(xm)) / (2.0 * ht);
     const Mat3 rp = Eigen::AngleAxisd(hr, Vec3::Unit(d)).toRotationMatrix();
     xp = Pose{x0.position, rp * x0.rotation};
     xm = Pose{x0.position, rp.transpose() * x0.rotation};
-    r.gt[d] = -(bed_energy(contact_at(xp)) - bed_energy(contact_at(xm))) / (2.0 * hr);
+    gt[d] = -(energy(xp) - energy(xm)) / (2.0 * hr);
   }
+}
+
+// The load on A of contact_at(x0) and minus the gradient of bed_energy(contact_at(x)) about
+// x0 (energy_gradient).
+struct LoadAndGradient {
+  Vec3 f, t, gf, gt;
+};
+template <class ContactAt>
+LoadAndGradient load_and_bed_gradient(ContactAt contact_at, const Pose& x0) {
+  LoadAndGradient r;
+  elastic_load_on_a(contact_at(x0), x0.position, r.f, r.t);
+  energy_gradient([&](const Pose& x) { return bed_energy(contact_at(x)); }, x0, r.gf, r.gt);
   return r;
 }
 
