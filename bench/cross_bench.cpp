@@ -5,7 +5,9 @@
 //  - BM_DenseCrossStep: the dense settled 10^4 crosses every benchmark shares
 //    (bench_packings.hpp: ~10 contacts per cross; set TANGLE_BENCH_CACHE to load it
 //    instead of building it, which takes minutes), issue 3's benchmark;
-//  - BM_DenseCrossStepPoint: the same with the paper's point contacts (no patch).
+//  - BM_DenseCrossStepPoint: the same with the paper's point contacts (no patch);
+//  - BM_DenseFlatPatch: box_box_patch alone (contact_patch.hpp) on every touching box
+//    piece pair of that packing, ns per touching pair: the flat contacts' own level.
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -13,6 +15,8 @@
 #include <memory>
 
 #include "bench_packings.hpp"
+#include "contacts/contact_patch.hpp"
+#include "contacts/narrow_phase.hpp"
 #include "solver/scenes.hpp"
 
 namespace tangle {
@@ -69,6 +73,57 @@ void BM_DenseCrossStepPoint(benchmark::State& state) {
 }
 BENCHMARK(BM_DenseCrossStepPoint)->Args({10000, 1})->Args({10000, 2})->Iterations(30)->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// The touching box piece pairs of the dense packing: their pieces' poses and the narrow
+// phase's point contact (GJK's or the face test's), which box_box_patch turns into the patch.
+struct FlatPair {
+  const Piece *pa, *pb;
+  Pose xa, xb;
+  CrustContact c;
+};
+
+const std::vector<FlatPair>& flat_pairs() {
+  static const std::vector<FlatPair> out = [] {
+    const System& s = dense(10000);
+    std::vector<FlatPair> v;
+    NarrowStats st;
+    for (const PairContact& pc : s.contacts.pairs) {
+      const Piece& pa = s.types[s.store.type[pc.a]].pieces[pc.pa];
+      const Piece& pb = s.types[s.store.type[pc.b]].pieces[pc.pb];
+      if (pa.kind != PieceKind::Box || pb.kind != PieceKind::Box) continue;
+      const Pose xa = piece_pose(s.store.x[pc.a], s.store.q[pc.a].toRotationMatrix(), pa);
+      const Pose xb = piece_pose(s.store.x[pc.b], s.store.q[pc.b].toRotationMatrix(), pb);
+      std::int8_t axis = -1;
+      std::uint32_t simplex = 0;
+      const CrustContact c = piece_contact(pa, xa, pb, xb, axis, simplex, st, false);
+      if (c.status == ContactStatus::Contact) v.push_back(FlatPair{&pa, &pb, xa, xb, c});
+    }
+    return v;
+  }();
+  return out;
+}
+
+void BM_DenseFlatPatch(benchmark::State& state) {
+  const auto& ps = flat_pairs();
+  std::size_t bed = 0;
+  for (auto _ : state) {
+    for (const FlatPair& p : ps) {
+      CrustContact c = p.c;
+      box_box_patch(p.pa->shape.core_half_extents, p.xa, p.pa->shape.crust,
+                    p.pb->shape.core_half_extents, p.xb, p.pb->shape.crust, c,
+                    p.pa->has_face_split ? p.pa->face_split.data() : nullptr,
+                    p.pb->has_face_split ? p.pb->face_split.data() : nullptr);
+      bed += c.w_bed == 1.0;
+      benchmark::DoNotOptimize(c);
+    }
+  }
+  const double calls = static_cast<double>(ps.size()) * static_cast<double>(state.iterations());
+  state.counters["ns_per_pair"] =
+      benchmark::Counter(calls / 1e9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["pairs"] = static_cast<double>(ps.size());
+  state.counters["bed_fraction"] = static_cast<double>(bed) / calls;
+}
+BENCHMARK(BM_DenseFlatPatch)->UseRealTime()->Unit(benchmark::kMillisecond);
+
 void step_and_count(benchmark::State& state, System sys, std::size_t n, int threads) {
   omp_set_num_threads(threads);
   sys.narrow_stats = {};
@@ -86,6 +141,7 @@ void step_and_count(benchmark::State& state, System sys, std::size_t n, int thre
   state.counters["gjk_warm"] = sys.narrow_stats.gjk_warm / ps;
   state.counters["gjk_cold"] = sys.narrow_stats.gjk_cold / ps;
   state.counters["fallback"] = sys.narrow_stats.fallback / ps;
+  state.counters["bed"] = sys.narrow_stats.bed / ps;
   state.counters["mean_speed"] = d.mean_speed;
 }
 

@@ -30,6 +30,7 @@ tangle_test(cross_settling_test contacts/cross_settling_test.cpp)
 tangle_test(patch_friction_test contacts/patch_friction_test.cpp)
 tangle_test(point_model_test contacts/point_model_test.cpp)
 tangle_test(cylinder_patch_test contacts/cylinder_patch_test.cpp)
+tangle_test(persistent_bed_test contacts/persistent_bed_test.cpp)
 # --- solver ---
 tangle_test(impact_test solver/impact_test.cpp)
 tangle_test(rolling_test solver/rolling_test.cpp)

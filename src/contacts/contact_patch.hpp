@@ -149,9 +149,11 @@ struct PatchGeometry {
 // and its moments of the overlap polygons, and of the weights p+ (signed fan sums;
 // every piece keeps the winding of the whole face, so the signs cancel as for one).
 // The fans add each triangle's terms without their constant factors (1/2 of the
-// triangle's area, the 1/3, 1/6, 1/12 of the closed forms); integrals() applies them
-// once to the sums: per triangle they were nine divisions, most of the fans' cost
-// (measured: 95 -> ... ns per face_patch_add on the dense packing's flat contacts).
+// triangle's area, the 1/3, 1/6, 1/12 of the closed forms); face_patch_finish applies
+// them once, folded into its ratios: per triangle they were nine divisions, most of the
+// fans' cost. The integrals in SI are area, int p+ dA = ip / 6, int p+ u dA = ipu / 24,
+// int p+^2 dA = ipp / 12, int u dA = au / 6, int u^2 dA = auu / 12, int u v dA = auv / 24,
+// twice the signed area asum, int p+ u^2 dA = iuu / 2 (v alike).
 struct PatchSums {
   double area = 0, asum = 0, au = 0, av = 0, auu = 0, auv = 0, avv = 0;
   double ip = 0, ipu = 0, ipv = 0, ipp = 0, iuu = 0, iuv = 0, ivv = 0;
@@ -161,24 +163,6 @@ struct PatchSums {
   double en0u = 0, en0v = 0, em0 = 0, en2u = 0, en2v = 0, em2 = 0;
   bool reached = false;  // some part of some piece within reach
   double integral_p() const { return ip / 6.0; }  // int p+ dA [m^3]
-  // The integrals themselves (area [m^2], int p+ [m^3], ...), from the raw fan sums.
-  PatchSums integrals() const {
-    PatchSums r = *this;
-    r.asum = 0.5 * asum;
-    r.au = au / 6.0;
-    r.av = av / 6.0;
-    r.auu = auu / 12.0;
-    r.avv = avv / 12.0;
-    r.auv = auv / 24.0;
-    r.ip = integral_p();
-    r.ipu = ipu / 24.0;
-    r.ipv = ipv / 24.0;
-    r.ipp = ipp / 12.0;
-    r.iuu = 0.5 * iuu;
-    r.iuv = 0.5 * iuv;
-    r.ivv = 0.5 * ivv;
-    return r;
-  }
 };
 
 // Reference face: origin o (a point of the reference core's face plane), unit in-plane
@@ -326,7 +310,7 @@ inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bo
   for (int i = 0; i < a.n; ++i) gmax = std::max(gmax, a.p[i].g);
   if (need_area) {
     // Area, first and second moments of the overlap polygon (fan of signed triangles).
-    // (tri2: twice the triangle's signed area; the factors are in PatchSums::integrals.)
+    // (tri2: twice the triangle's signed area; the factors: PatchSums.)
     double asum = 0, au = 0, av = 0, auu = 0, avv = 0, auv = 0;
     for (int i = 1; i + 1 < a.n; ++i) {
       const PVert& r0 = a.p[0]; const PVert& r1 = a.p[i]; const PVert& r2 = a.p[i + 1];
@@ -349,7 +333,7 @@ inline void polygon_patch_add(double ulo, double uhi, double vlo, double vhi, bo
       // The whole polygon within reach: p = reach - g is affine over it, p0 + pu u + pv
       // v (g is affine on the incident face: solved from three of its corners), so its
       // integrals are the area moments' combinations, with no second fan (the same raw
-      // units: int p = p0 A + pu A_u + pv A_v, ..., see PatchSums::integrals).
+      // units: int p = p0 A + pu A_u + pv A_v, ..., see PatchSums).
       const PVert &c0 = affine ? affine[0] : verts[0], &c1 = affine ? affine[1] : verts[1],
                   &c3 = affine ? affine[2] : verts[n_verts - 1];
       const double du1 = c1.u - c0.u, dv1 = c1.v - c0.v, dg1 = c1.g - c0.g;
@@ -445,12 +429,15 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
                               double crust_inc, PatchGeometry& out, bool need_area, bool need_p,
                               double area_norm = 0.0) {
   if (!raw.reached || !(raw.area > 0.0)) return false;
-  const PatchSums s = raw.integrals();
-  const double ip = s.ip;
+  // From the raw fan sums (PatchSums: its factors folded into the ratios, one
+  // division by int p and one by the area: the fields' 14 divisions and the ratios' 9
+  // were about a quarter of a flat contact's patch, measured with BM_DenseFlatPatch).
+  const double ip = raw.integral_p();
   if (!(std::abs(ip) > 0.0)) return false;
-  const double cu = s.ipu / ip, cv = s.ipv / ip;
+  const double inv_ip = 1.0 / raw.ip;  // 1 / (6 int p)
+  const double cu = 0.25 * raw.ipu * inv_ip, cv = 0.25 * raw.ipv * inv_ip;
   // p is affine, so its value at the p-weighted centroid is int p^2 / int p.
-  const double gc = reach - s.ipp / ip;
+  const double gc = reach - 0.5 * raw.ipp * inv_ip;
   out.point = o + cu * eu + cv * ev + (0.5 * (crust_ref + gc - crust_inc)) * e;
   // Second moments about the point: of the overlap polygon's area (the bed), and of
   // the weights p+ (a tilted patch: the strip along an edge); a tiny negative
@@ -460,15 +447,17 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   };
   double juu = 0.0, juv = 0.0, jvv = 0.0;
   if (need_area) {
-    const double asum = s.asum;
-    juu = std::max(s.auu / asum - 2.0 * cu * s.au / asum + cu * cu, 0.0);
-    jvv = std::max(s.avv / asum - 2.0 * cv * s.av / asum + cv * cv, 0.0);
-    juv = s.auv / asum - cu * s.av / asum - cv * s.au / asum + cu * cv;
+    const double inv_a = 1.0 / raw.asum;  // 1 / (2 A), signed
+    const double mu = raw.au * inv_a * (1.0 / 3.0), mv = raw.av * inv_a * (1.0 / 3.0);  // centroid
+    juu = std::max(raw.auu * inv_a * (1.0 / 6.0) - 2.0 * cu * mu + cu * cu, 0.0);
+    jvv = std::max(raw.avv * inv_a * (1.0 / 6.0) - 2.0 * cv * mv + cv * cv, 0.0);
+    juv = raw.auv * inv_a * (1.0 / 12.0) - cu * mv - cv * mu + cu * cv;
     to_world(juu, juv, jvv, out.moments);
   }
   if (need_p)
-    to_world(std::max(s.iuu / ip - cu * cu, 0.0), s.iuv / ip - cu * cv,
-             std::max(s.ivv / ip - cv * cv, 0.0), out.moments_p);
+    to_world(std::max(3.0 * raw.iuu * inv_ip - cu * cu, 0.0), 3.0 * raw.iuv * inv_ip - cu * cv,
+             std::max(3.0 * raw.ivv * inv_ip - cv * cv, 0.0), out.moments_p);
+  const PatchSums& s = raw;  // (area, the edge sums: final units)
   out.area = area_norm > 0.0 ? area_norm : s.area;
   out.mean_p = std::abs(ip) / out.area;
   // int p+^2 dA carries the sign of the polygon's winding in (u, v), as every fan sum does;
@@ -477,7 +466,7 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   // against the other, half of all poses), and with it the bed band's weight torque and the
   // two views' blend force pushed the wrong way (ContactPatch.BlendedBedsDoNoWorkAroundALoop,
   // its upside-down loops).
-  out.ipp = std::abs(s.ipp);
+  out.ipp = std::abs(raw.ipp / 12.0);
   if (need_area) {
     const Vec3 z = eu.cross(ev);  // e or -e: (u, v) turn about it
     out.edge_n0 = s.en0u * eu + s.en0v * ev;
@@ -1219,7 +1208,13 @@ inline constexpr double kRefTieBand = 0.01;
 // difference: overlap, point and moments blended (both views push along GJK's normal),
 // and the weight's gradient, -(E_A - E_B) grad sigma, a force and a torque
 // (c.blend_force, c.blend_torque).
-inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
+// The faces within kBedSinFull of each other: |cos| >= sqrt(1 - kBedSinFull^2).
+inline constexpr double kBedCosFull = 0.99999949999987500;
+
+// Returns true where the contact is a bed that takes all (both faces within 0.1 rad of the
+// normal, within 1e-3 rad of each other, the bed's weight 1 and its patch not empty): the
+// case box_bed_patch can take up next step without the distance.
+inline bool box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
                           double rb, CrustContact& c, const FaceSplit* split_a = nullptr,
                           const FaceSplit* split_b = nullptr) {
   c.patch = true;
@@ -1227,15 +1222,16 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
   const Vec3 da = xa.rotation.transpose() * n, db = xb.rotation.transpose() * n;
   const int ka = patch_detail::largest_abs(da), kb = patch_detail::largest_abs(db);
   const double align_a = std::abs(da[ka]), align_b = std::abs(db[kb]);
-  if (!(std::max(align_a, align_b) > kPatchCosNone)) return;
+  if (!(std::max(align_a, align_b) > kPatchCosNone)) return false;
   const Vec3 na = xa.rotation.col(ka), nb = xb.rotation.col(kb);
-  // The faces within kBedSinFull of each other: |cos| >= sqrt(1 - kBedSinFull^2).
-  constexpr double kBedCosFull = 0.99999949999987500;
   bool ref_b;
   if (align_a >= kPatchCosFull && align_b >= kPatchCosFull && std::abs(na.dot(nb)) >= kBedCosFull) {
     // Both views' beds take all (nearly every patch of a packing): the views agree to the
     // faces' tilt (below 1e-3 rad), and the face better aligned with the normal is taken.
     ref_b = align_b >= align_a;
+    box_box_patch_view(ha, xa, ra, hb, xb, rb, c, split_a, split_b, ref_b, ref_b ? db : da,
+                       ref_b ? kb : ka);
+    return c.w_bed == 1.0 && c.bed_area > 0.0;
   } else {
     // The separating-axis gaps on the two faces' axes: |t . N| - h_N - sum_j |N . E_j| h_j
     // (E_j the other box's axes), that is the other box's deepest corner's height above
@@ -1256,12 +1252,62 @@ inline void box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
     if (std::abs(xg) < 1.0) {
       box_box_patch_blend(ha, xa, ra, hb, xb, rb, c, split_a, split_b, da, ka, db, kb, xg, band, sna,
                           snb, va, vb);
-      return;
+      return false;
     }
     ref_b = !(xg > 0.0);
   }
   box_box_patch_view(ha, xa, ra, hb, xb, rb, c, split_a, split_b, ref_b, ref_b ? db : da,
                      ref_b ? kb : ka);
+  return false;
+}
+
+// A persistent bed, without the distance. Last step's contact of these two box cores was a
+// bed that took all (box_box_patch returned true), its reference face `ref_face` (2 axis +
+// (outward along +axis)) of B (ref_b) or of A. While the faces stay within 1e-3 rad of each
+// other, that face's normal is a direction of closest points of the two cores to the
+// faces' tilt, and the bed is the contact: its patch is computed straight from the poses,
+// with that normal, and the distance (the face test or GJK, which for a bed returns some
+// pair of its equally close points) is skipped. The issue's "keeping the closest features
+// from step to step": in the dense packing 98.7 % of the touching piece pairs are such beds
+// (BM_DenseFlatPatch's bed_fraction).
+// c: a fresh contact (default-constructed), written in place.
+// Returns false, and leaves c to the narrow phase (to be built afresh), where the faces have tilted apart
+// beyond 1e-3 rad, the incident box no longer faces the reference face, the patch is
+// empty or no longer all bed, or the incident core comes within half the reach of the
+// reference plane (the cores could come to intersect: the full narrow phase and its
+// fallback take it).
+// Differences from the full path: the normal is the reference face's, where the face
+// test's edge-edge witness or GJK would give a direction between the two faces' normals
+// (within their tilt, 1e-3 rad; the bed's elastic force pushes along the reference normal
+// either way, set_bed_edges), and the reference face stays while both views take all
+// (the full path takes the face better aligned with the normal each step; the views agree
+// to the tilt there).
+inline bool box_bed_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
+                          double rb, CrustContact& c, const FaceSplit* split_a, const FaceSplit* split_b,
+                          bool ref_b, int ref_face) {
+  const Vec3& h = ref_b ? hb : ha;
+  const Pose& x = ref_b ? xb : xa;
+  const Pose& xi = ref_b ? xa : xb;
+  const Vec3& hi = ref_b ? ha : hb;
+  const int k = ref_face >> 1;
+  const Vec3 e = (ref_face & 1 ? 1.0 : -1.0) * x.rotation.col(k);  // toward the incident core
+  // The incident core's face most opposed to e, within 1e-3 rad of it; its deepest corner's
+  // height over the reference plane (the lowest point of the incident core).
+  const Vec3 di = xi.rotation.transpose() * e;
+  const int m = patch_detail::largest_abs(di);
+  if (!(std::abs(di[m]) >= kBedCosFull)) return false;
+  const double g_low = e.dot(xi.position - x.position) - h[k] -
+                       (hi[0] * std::abs(di[0]) + hi[1] * std::abs(di[1]) + hi[2] * std::abs(di[2]));
+  const double reach = ra + rb;
+  if (!(g_low > 0.5 * reach) || !(g_low < reach)) return false;
+  c.status = ContactStatus::Contact;
+  c.normal = ref_b ? e : Vec3(-e);  // from B to A
+  c.delta = reach - g_low;          // (the view's point rule's, unused by a bed that takes all)
+  c.point = xi.position;            // (likewise)
+  Vec3 d = Vec3::Zero();
+  d[k] = ref_b ? e.dot(x.rotation.col(k)) : -e.dot(x.rotation.col(k));  // R^T n on axis k
+  box_box_patch_view(ha, xa, ra, hb, xb, rb, c, split_a, split_b, ref_b, d, k);
+  return c.w_bed == 1.0 && c.bed_area > 0.0 && c.delta > 0.0;
 }
 
 // The overlap area of face `fb` of box core B (the reference, its plane) and face `fa` of

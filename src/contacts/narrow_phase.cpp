@@ -11,6 +11,21 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
   // One named result on every path, so that it is built in the caller's slot.
   CrustContact c;
   if (pa.kind == PieceKind::Box && pb.kind == PieceKind::Box) {
+    // Last step's bed that took all: taken up straight from the poses, no distance
+    // (box_bed_patch); where it no longer holds, the pair starts afresh.
+    if (is_bed_code(simplex)) {
+      axis = -1;
+      const int ref = static_cast<int>((simplex >> 3) & 15u);
+      if (patch && box_bed_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents,
+                                 xb, pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
+                                 pb.has_face_split ? pb.face_split.data() : nullptr, ref >= 6,
+                                 ref >= 6 ? ref - 6 : ref)) {
+        ++st.bed;
+        return c;
+      }
+      simplex = 0;
+      c = CrustContact{};
+    }
     // A pair GJK resolved last step (it holds a simplex) is touching or nearly so: the
     // 15-axis test would not reject it, so go straight to the warm GJK (the decision
     // hangs on the cached state alone, which the checkpoint carries).
@@ -65,11 +80,12 @@ CrustContact piece_contact_rest(const Piece& pa, const Pose& xa, const Piece& pb
   if (box_pair && !g.intersecting && g.distance > 1.7320508075688772 * (pa.shape.crust + pb.shape.crust))
     simplex = 0;
   // Flat contacts of two boxes: the overlap patch, not GJK's witness (contact_patch.hpp).
-  if (patch && c.status == ContactStatus::Contact && box_pair)
-    box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
-                  pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
-                  pb.has_face_split ? pb.face_split.data() : nullptr);
-  else if (patch && c.status == ContactStatus::Contact && round_patch_pair(pa, pb))
+  if (patch && c.status == ContactStatus::Contact && box_pair) {
+    if (box_box_patch(pa.shape.core_half_extents, xa, pa.shape.crust, pb.shape.core_half_extents, xb,
+                      pb.shape.crust, c, pa.has_face_split ? pa.face_split.data() : nullptr,
+                      pb.has_face_split ? pb.face_split.data() : nullptr))
+      simplex = bed_code(c.ref_b != 0, c.ref_b ? c.face_b : c.face_a);  // a bed next step
+  } else if (patch && c.status == ContactStatus::Contact && round_patch_pair(pa, pb))
     round_pair_patch(pa.shape, xa, pb.shape, xb, c);
   return c;
 }

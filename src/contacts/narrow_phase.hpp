@@ -32,6 +32,7 @@ struct NarrowStats {
   std::uint64_t gjk_warm = 0;    // of which warm-started from last step's simplex
   std::uint64_t gjk_cold = 0;
   std::uint64_t fallback = 0;    // cores intersected: libccd EPA
+  std::uint64_t bed = 0;         // persistent beds, no distance (box_bed_patch)
   NarrowStats& operator+=(const NarrowStats& o) {
     sat_cached += o.sat_cached;
     sat_full += o.sat_full;
@@ -40,6 +41,7 @@ struct NarrowStats {
     gjk_warm += o.gjk_warm;
     gjk_cold += o.gjk_cold;
     fallback += o.fallback;
+    bed += o.bed;
     return *this;
   }
 };
@@ -58,6 +60,16 @@ inline bool simplex_encodable(const Piece& p) {
 }
 inline constexpr std::uint32_t kSimplexFaceFlag = 1u << 31;
 inline constexpr std::uint32_t kSimplexBits = (1u << 27) - 1;  // count and 4 points
+// A persistent bed (box_bed_patch): bit 30 alone of the high bits, the reference (B's
+// face: 6 + its index; A's: its index) in bits 3-6, count 0 (a GJK after the bed starts
+// cold), the face flag clear.
+inline constexpr std::uint32_t kSimplexBedFlag = 1u << 30;
+inline constexpr std::uint32_t bed_code(bool ref_b, int ref_face) {
+  return kSimplexBedFlag | static_cast<std::uint32_t>((ref_b ? 6 : 0) + ref_face) << 3;
+}
+inline constexpr bool is_bed_code(std::uint32_t code) {
+  return (code & (kSimplexBedFlag | kSimplexFaceFlag)) == kSimplexBedFlag;
+}
 inline std::uint32_t corner_bits(const Vec3& local) {
   return (local.x() > 0.0 ? 1u : 0u) | (local.y() > 0.0 ? 2u : 0u) | (local.z() > 0.0 ? 4u : 0u);
 }

@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 
 // A new field of these structs must be added to the checkpoint (write and load below).
 static_assert(sizeof(KeyedHistory) == 112, "KeyedHistory changed: update io/checkpoint.cpp");
-static_assert(sizeof(NarrowStats) == 7 * 8, "NarrowStats changed: update io/checkpoint.cpp");
+static_assert(sizeof(NarrowStats) == 8 * 8, "NarrowStats changed: update io/checkpoint.cpp");
 static_assert(sizeof(SimParams) == 8 + 24 + 8 + 8 + 8, "SimParams changed: update io/checkpoint.cpp");
 
 namespace {
@@ -192,6 +192,7 @@ void visit_stats(S& s, F&& f) {
   f("gjk_warm", s.gjk_warm);
   f("gjk_cold", s.gjk_cold);
   f("fallback", s.fallback);
+  f("bed", s.bed);  // absent before the persistent beds: read as 0
 }
 
 // Everything a checkpoint holds, read and checked for internal consistency.
@@ -345,7 +346,8 @@ Loaded load(const fs::path& path, double* reading = nullptr) {
     L.rebuild_count = s.attr_u64("rebuild_count");
     visit_stats(L.stats, [&](const char* name, std::uint64_t& v) {
       const h5::Group ns = s.group("narrow_stats");
-      v = std::string_view(name) == "face" && !ns.has_attr(name) ? 0 : ns.attr_u64(name);
+      const std::string_view later = name;  // counters older checkpoints lack
+      v = (later == "face" || later == "bed") && !ns.has_attr(name) ? 0 : ns.attr_u64(name);
     });
     const h5::Group pr = f.group("params");
     L.params.dt = pr.attr_double("dt");

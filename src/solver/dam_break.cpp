@@ -146,12 +146,12 @@ std::string RunSummary::to_json() const {
       "  \"final_contacts\": {},\n  \"reached_rest\": {},\n  \"finished\": {},\n"
       "  \"stop_reason\": \"{}\",\n  \"checkpoint\": \"{}\",\n  \"contact_model\": \"{}\",\n"
       "  \"narrow_phase\": {{\"sat_cached\": {}, \"sat_full\": {}, \"face\": {}, \"gjk_warm\": {}, "
-      "\"gjk_cold\": {}, \"fallbacks\": {}}}\n}}\n",
+      "\"gjk_cold\": {}, \"fallbacks\": {}, \"persistent_beds\": {}}}\n}}\n",
       case_name, n, h0, l0, w0, h_inf, l_inf, regime, settle_time, run_time, steps, rebuilds,
       wall_seconds, particle_steps_per_second, omp_get_max_threads(), final_mean_speed,
       final_contacts, reached_rest ? "true" : "false", finished ? "true" : "false", stop_reason,
       checkpoint, contact_model, narrow.sat_cached, narrow.sat_full, narrow.face, narrow.gjk_warm, narrow.gjk_cold,
-      narrow.fallback);
+      narrow.fallback, narrow.bed);
 }
 
 std::string RunSummary::to_text() const {
@@ -165,12 +165,12 @@ std::string RunSummary::to_text() const {
   s += fmt::format(
       "  time      settle {:.3f} s, run {:.3f} s simulated ({}); {} steps, {} list rebuilds\n"
       "  speed     {:.1f} s wall, {:.3g} particle-steps/s ({:.0f} ns per particle-step, {} threads)\n"
-      "  narrow    {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached), {} libccd fallbacks;"
-      " contact model {}\n",
+      "  narrow    {} persistent beds, {} face tests, {} GJK ({} warm), {} separating-axis rejects ({} cached),"
+      " {} libccd fallbacks; contact model {}\n",
       settle_time, run_time, stop_reason, steps, rebuilds, wall_seconds, particle_steps_per_second,
       1e9 / std::max(1.0, particle_steps_per_second), omp_get_max_threads(),
-      narrow.face, narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm, narrow.sat_full + narrow.sat_cached,
-      narrow.sat_cached, narrow.fallback, contact_model);
+      narrow.bed, narrow.face, narrow.gjk_warm + narrow.gjk_cold, narrow.gjk_warm,
+      narrow.sat_full + narrow.sat_cached, narrow.sat_cached, narrow.fallback, contact_model);
   if (!finished)
     s += fmt::format("  stopped   at step {}; continue with: tangle resume {}\n", steps, checkpoint);
   return s;
