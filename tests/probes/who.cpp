@@ -39,6 +39,19 @@ int main(int argc, char** argv) {
     std::uint32_t simplex = cs.pair_simplex[r];
     NarrowStats st;
     const CrustContact c = piece_contact(pa, xa, pb, xb, axis, simplex, st, true);
+    // How deep the point lies in each other piece of either body (1 inside, 0 one crust out:
+    // the weights of system.cpp's buried_in_other_piece and covered).
+    for (int side = 0; side < 2; ++side) {
+      const std::uint32_t body = side ? pc.b : pc.a;
+      const ParticleType& t = sys.types[sys.store.type[body]];
+      const Vec3 l = sys.store.q[body].conjugate() * (c.point - sys.store.x[body]);
+      for (std::size_t j = 0; j < t.pieces.size(); ++j) {
+        if (j == (side ? pc.pb : pc.pa)) continue;
+        const double tol = t.pieces[j].shape.crust;
+        std::printf("    point in id %u piece %zu: depth %.3e (crust %.3e)\n", sys.store.id[body], j,
+                    piece_inside_depth(t.pieces[j], l, tol), tol);
+      }
+    }
     std::printf("pair ids %u-%u pieces %u-%u simplex %08x bed %d: delta %.3e w_bed %.3f area %.3e face %d %d ref_b %d n %+.4f %+.4f %+.4f st bed %llu face %llu gjk %llu\n",
                 sys.store.id[pc.a], sys.store.id[pc.b], pc.pa, pc.pb, cs.pair_simplex[r], (int)is_bed_code(cs.pair_simplex[r]), c.delta, c.w_bed, c.bed_area,
                 c.face_a, c.face_b, c.ref_b, c.normal.x(), c.normal.y(), c.normal.z(), (unsigned long long)st.bed, (unsigned long long)st.face, (unsigned long long)st.gjk);
