@@ -1191,6 +1191,9 @@ inline constexpr double kRefTieBand = 0.01;
   c.blend_torque = c.ref_b ? tau : Vec3(-tau);
 }
 
+// The faces within kBedSinFull of each other: |cos| >= sqrt(1 - kBedSinFull^2).
+inline constexpr double kBedCosFull = 0.99999949999987500;
+
 // Two box cores in contact c (GJK's: normal from B to A, overlap, point): the patch of
 // the face best aligned with the normal, of A (facing -n) or of B (facing +n), the
 // reference.
@@ -1208,9 +1211,6 @@ inline constexpr double kRefTieBand = 0.01;
 // difference: overlap, point and moments blended (both views push along GJK's normal),
 // and the weight's gradient, -(E_A - E_B) grad sigma, a force and a torque
 // (c.blend_force, c.blend_torque).
-// The faces within kBedSinFull of each other: |cos| >= sqrt(1 - kBedSinFull^2).
-inline constexpr double kBedCosFull = 0.99999949999987500;
-
 // Returns true where the contact is a bed that takes all (both faces within 0.1 rad of the
 // normal, within 1e-3 rad of each other, the bed's weight 1 and its patch not empty): the
 // case box_bed_patch can take up next step without the distance.
@@ -1270,18 +1270,19 @@ inline bool box_box_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3&
 // pair of its equally close points) is skipped. The issue's "keeping the closest features
 // from step to step": in the dense packing 98.7 % of the touching piece pairs are such beds
 // (BM_DenseFlatPatch's bed_fraction).
-// c: a fresh contact (default-constructed), written in place.
-// Returns false, and leaves c to the narrow phase (to be built afresh), where the faces have tilted apart
-// beyond 1e-3 rad, the incident box no longer faces the reference face, the patch is
-// empty or no longer all bed, or the incident core comes within half the reach of the
-// reference plane (the cores could come to intersect: the full narrow phase and its
-// fallback take it).
+// c: a fresh contact (default-constructed), written in place. Returns false, and leaves c
+// to the narrow phase (to be built afresh), where the faces have tilted apart beyond
+// 1e-3 rad, the incident box no longer faces the reference face, the patch is empty or
+// no longer all bed, or the incident core comes within half the reach of the reference
+// plane (the cores could come to intersect: the full narrow phase and its fallback take
+// it).
 // Differences from the full path: the normal is the reference face's, where the face
-// test's edge-edge witness or GJK would give a direction between the two faces' normals
-// (within their tilt, 1e-3 rad; the bed's elastic force pushes along the reference normal
-// either way, set_bed_edges), and the reference face stays while both views take all
-// (the full path takes the face better aligned with the normal each step; the views agree
-// to the tilt there).
+// test's edge-edge witness or GJK gives a direction between the two faces' normals (off by
+// up to their tilt over the sine of the two edges' angle: 3.4e-3 rad measured at a tilt of
+// 9e-4, PersistentBed tests; the bed's elastic force pushes along the reference normal
+// either way, set_bed_edges, so only friction and damping see it), and the reference face
+// stays while both views take all (the full path takes the face better aligned with the
+// normal each step; the views agree to the tilt there).
 inline bool box_bed_patch(const Vec3& ha, const Pose& xa, double ra, const Vec3& hb, const Pose& xb,
                           double rb, CrustContact& c, const FaceSplit* split_a, const FaceSplit* split_b,
                           bool ref_b, int ref_face) {
