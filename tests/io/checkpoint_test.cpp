@@ -214,6 +214,13 @@ TEST(Checkpoint, RoundTripGivesTheSameBits) {
     EXPECT_EQ(dst.rebuild_count, src->rebuild_count);
     EXPECT_EQ(dst.narrow_stats.gjk, src->narrow_stats.gjk);
     EXPECT_EQ(dst.narrow_stats.fallback, src->narrow_stats.fallback);
+    EXPECT_EQ(dst.narrow_stats.bed, src->narrow_stats.bed);
+    if (src == &cross_run()) {
+      // The crosses lie flat on each other: persistent beds (their reference faces in the
+      // cached words, box_bed_patch), which the round trip must carry.
+      EXPECT_GT(src->narrow_stats.bed, 0u);
+      ASSERT_GT(std::count_if(hist.begin(), hist.end(), [](const KeyedHistory& h) { return is_bed_code(h.simplex); }), 0);
+    }
     EXPECT_EQ(dst.params.dt, src->params.dt);
     EXPECT_EQ(dst.params.gravity, src->params.gravity);
     for (std::size_t k = 0; k < src->walls.size(); ++k) {
