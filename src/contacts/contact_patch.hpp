@@ -457,8 +457,8 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   if (need_p)
     to_world(std::max(3.0 * raw.iuu * inv_ip - cu * cu, 0.0), 3.0 * raw.iuv * inv_ip - cu * cv,
              std::max(3.0 * raw.ivv * inv_ip - cv * cv, 0.0), out.moments_p);
-  const PatchSums& s = raw;  // (area, the edge sums: final units)
-  out.area = area_norm > 0.0 ? area_norm : s.area;
+  // (area and the edge sums are in final units)
+  out.area = area_norm > 0.0 ? area_norm : raw.area;
   out.mean_p = std::abs(ip) / out.area;
   // int p+^2 dA carries the sign of the polygon's winding in (u, v), as every fan sum does;
   // the energy needs its size. Measured before: the bed's energy came out negative wherever
@@ -469,10 +469,10 @@ inline bool face_patch_finish(const PatchSums& raw, const Vec3& o, const Vec3& e
   out.ipp = std::abs(raw.ipp / 12.0);
   if (need_area) {
     const Vec3 z = eu.cross(ev);  // e or -e: (u, v) turn about it
-    out.edge_n0 = s.en0u * eu + s.en0v * ev;
-    out.edge_n2 = s.en2u * eu + s.en2v * ev;
-    out.edge_m0 = (s.em0 - (cu * s.en0v - cv * s.en0u)) * z;
-    out.edge_m2 = (s.em2 - (cu * s.en2v - cv * s.en2u)) * z;
+    out.edge_n0 = raw.en0u * eu + raw.en0v * ev;
+    out.edge_n2 = raw.en2u * eu + raw.en2v * ev;
+    out.edge_m0 = (raw.em0 - (cu * raw.en0v - cv * raw.en0u)) * z;
+    out.edge_m2 = (raw.em2 - (cu * raw.en2v - cv * raw.en2u)) * z;
   }
   return std::isfinite(out.point.x()) && std::isfinite(out.point.y()) &&
          std::isfinite(out.point.z()) && std::isfinite(juu + juv + jvv) &&

@@ -10,12 +10,11 @@
 #include "io/checkpoint.hpp"
 #include "solver/dam_break.hpp"
 #include "solver/system.hpp"
+#include "probe_util.hpp"
 using namespace tangle;
 int main(int argc, char** argv) {
-  omp_set_num_threads(1);
-  System sys;
-  RunState run;
-  load_checkpoint_system(argv[1], sys, run);
+  if (argc < 3) return std::fprintf(stderr, "usage: rowpower CHECKPOINT STEPS\n"), 2;
+  System sys = probe::load(argv[1]);
   const int steps = atoi(argv[2]);
   // key: (id a, id b, piece a, piece b) or (id, wall + 1000000, piece, 0)
   std::map<std::tuple<unsigned, unsigned, unsigned, unsigned>, std::pair<double, double>> work;  // net, gross

@@ -10,6 +10,7 @@
 #include "io/checkpoint.hpp"
 #include "solver/dam_break.hpp"
 #include "support/table1_case.hpp"
+#include "probe_util.hpp"
 using namespace tangle;
 int main(int argc, char** argv) {
   const int seed = atoi(argv[1]);
@@ -26,29 +27,12 @@ int main(int argc, char** argv) {
   RunOptions opt;
   opt.handle_signals = false;
   const RunSummary s = run_case(c, opt);
-  System sys;
-  RunState run;
-  load_checkpoint_system(s.checkpoint, sys, run);
+  System sys = probe::load(s.checkpoint);
   const double t_rest = sys.time;
   if (argc > 3) {
     const double t_stop = atof(argv[3]);
     std::printf("checkpoint %s at %.3f s\n", s.checkpoint.c_str(), sys.time);
-    while (sys.time < t_stop) {
-      double wm = 0, wx = 0;
-      std::size_t imax = 0;
-      const double te = sys.time + 0.1;
-      while (sys.time < te) {
-        for (int k = 0; k < 400; ++k) sys.step();
-        const Diagnostics d = sys.diagnostics();
-        wm = std::max(wm, d.mean_speed);
-        if (d.max_speed > wx) {
-          wx = d.max_speed;
-          for (std::size_t i = 0; i < sys.store.size(); ++i)
-            if (sys.store.v[i].norm() == d.max_speed) imax = sys.store.id[i];
-        }
-      }
-      std::printf("t %.2f mean %.3e max %.3e (id %zu)\n", sys.time, wm, wx, imax);
-    }
+    probe::speed_tail(sys, t_stop);
     return 0;
   }
   const double t_grace = std::max(sys.time, 3.0) + 0.05;

@@ -5,13 +5,12 @@
 #include "io/checkpoint.hpp"
 #include "solver/dam_break.hpp"
 #include "solver/system.hpp"
+#include "probe_util.hpp"
 #include "contacts/narrow_phase.hpp"
 using namespace tangle;
 int main(int argc, char** argv) {
-  omp_set_num_threads(1);
-  System sys;
-  RunState run;
-  load_checkpoint_system(argv[1], sys, run);
+  if (argc < 4) return std::fprintf(stderr, "usage: who CHECKPOINT ID T [EVERY]\n"), 2;
+  System sys = probe::load(argv[1]);
   const std::uint32_t id = atoi(argv[2]);
   const double T = atof(argv[3]);
   const double t0 = sys.time;
