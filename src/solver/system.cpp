@@ -34,6 +34,14 @@ double quat_angle_bound(const Quat& a, const Quat& b) {
   const double c = std::sqrt(c2);
   return 2.0 * c + c * c2 / 6.0;
 }
+// A contact's patch moments with its bed's part `bed` scaled by f_bed and the rest (the
+// point's and the line's parts, their weights') by `keep`.
+PatchMoments bed_and_kept(const PatchMoments& bed, double f_bed, const PatchMoments& all, double keep) {
+  return PatchMoments{f_bed * bed.xx + keep * (all.xx - bed.xx), f_bed * bed.xy + keep * (all.xy - bed.xy),
+                      f_bed * bed.xz + keep * (all.xz - bed.xz), f_bed * bed.yy + keep * (all.yy - bed.yy),
+                      f_bed * bed.yz + keep * (all.yz - bed.yz), f_bed * bed.zz + keep * (all.zz - bed.zz)};
+}
+
 }  // namespace
 
 double System::min_contact_time(std::string* which) const {
@@ -558,19 +566,22 @@ void System::generic_contacts(NarrowStats& st) {
       c.edge_k0 = pp * c.edge_k2;
       c.blend_force *= keep;
       c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
-      const double fa = c.bed_area / area;
-      const PatchMoments& bm = c.bed_moments;
-      const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
-      c.moments = PatchMoments{fa * bm.xx + keep * (t.xx - bm.xx), fa * bm.xy + keep * (t.xy - bm.xy),
-                               fa * bm.xz + keep * (t.xz - bm.xz), fa * bm.yy + keep * (t.yy - bm.yy),
-                               fa * bm.yz + keep * (t.yz - bm.yz), fa * bm.zz + keep * (t.zz - bm.zz)};
+      c.moments = bed_and_kept(c.bed_moments, c.bed_area / area, c.moments, keep);
     }
     if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
   };
 
   // The overlap area of the faces in planes (plane_a, plane_b) of the rows of group
-  // k0 .. k0 + nk that do not touch (box_faces_overlap_area; a row whose pieces' bounding
-  // spheres are apart has none).
+  // k0 .. k0 + nk that hold no bed of their own: those that do not touch, and those that
+  // touch with an empty patch (box_faces_overlap_area; a row whose pieces' bounding
+  // spheres are apart has none). Measured before, when a touching row with an empty patch
+  // counted no area (seed 1 of CrossSettling/PouredColumn with this session's yield, from
+  // 5.09 s): two crosses face on face, one bed over three arm pairs, the fourth touching
+  // at a corner 1.5 nm deep with its faces' overlap 5.3e-6 m^2 outside the bed; as that
+  // row yielded to the next (one_bed_per_plane's `covered`) and was left out, and came
+  // back, the bed's area changed by 26 % and its force by 20 %; around a loop of 0.1 nm
+  // of sink and 1e-8 rad of tilt the pair's forces did net work 1.6 % of their gross
+  // work, and the pile vibrated at 1e-7 m/s mean for ever.
   // guess_a, guess_b: the faces to try first (a touching row's: the planes' faces of the
   // other pieces of a cross have the same index).
   // edge_n0, edge_m0: their reference edges' int n ds on A and its moment about `about`
@@ -581,7 +592,7 @@ void System::generic_contacts(NarrowStats& st) {
                           const Vec3& about) {
     double area = 0.0;
     for (std::uint32_t j = 0; j < nk; ++j) {
-      if (cc[j].status == ContactStatus::Contact) continue;
+      if (cc[j].status == ContactStatus::Contact && cc[j].bed_area > 0.0) continue;
       const PairContact& pc = cs.pairs[k0 + j];
       const Piece& pa = ta.pieces[pc.pa];
       const Piece& pb = tb.pieces[pc.pb];
@@ -632,8 +643,9 @@ void System::generic_contacts(NarrowStats& st) {
     // cross's centre square) is a point contact there that the covering piece's row
     // carries already, as a bed, a line or a point of its patch. It yields to that row by
     // a smoothstep of how deep its point lies in the covering piece (1 inside, 0 one
-    // crust outside) times min(1, the covering row's overlap / its own): all of it where
-    // the covering row holds the same feature as deep, nothing where no such row is in
+    // crust outside) times min(1, the covering row's overlap / its own; that row's non-bed
+    // part as kept where its feature is buried, so that no row yields to a buried edge):
+    // all of it where the covering row holds the same feature as deep, nothing where no such row is in
     // contact (an edge at the rim of the face, measured in seed 12: yielding there made
     // a bang-bang force and a pile rocking at 1e-4 m/s). The merge below leaves it out by
     // the same weight. Measured before (seed 2 of CrossSettling/PouredColumn with this
@@ -642,6 +654,22 @@ void System::generic_contacts(NarrowStats& st) {
     // point on top, the merge sharing them by where their points lay (0.5 mm apart, one
     // in the square and one not); that pair's contacts did +4.8e-13 J of work per 0.05 s
     // and the pile crept at 9e-8 m/s for ever.
+    // A row whose patch is not empty but not all bed (bed weight below 1: faces 1e-3 to
+    // 0.1 rad apart and beyond), on a reference face with such a band, yields the same way
+    // with its non-bed part (its point and line parts, their weights' gradients and
+    // moments); its bed part stays, as in the plane's bed. On the covering piece's own
+    // face it does not: there its patch is the contact, and the two rows must not yield
+    // to each other. (Without the covering row's burial in the weight, a box's edge tilted
+    // 0.03 rad lying over the centre square's edge yielded to the first arm's buried edge
+    // and felt 0.03 k_n delta, Cross.TiltedEdgeCrossingTheSeamFeelsOneContact.) Measured
+    // before, where only rows with an empty patch yielded (seed 21
+    // of CrossSettling/PouredColumn, from 5.14 s): an arm tilted 0.11 rad under another
+    // cross, its edge on the seam of that cross's centre square, had a patch (faces'
+    // overlap 7.3e-8 m^2, bed weight 0) whenever its overlap passed 6.1 nm, its p+ reaching
+    // past the band, and none below; each time the
+    // yield switched off and on, its force jumped by k_n 4.4 nm, that row did +4.2e-11 J of
+    // net work per 0.02 s and the pile vibrated at about 40 kHz, 1e-6 m/s mean, for ever.
+    // Now it rests from there at 1.1e-12 m/s mean.
     auto covered = [&](std::uint32_t i) {
       const CrustContact& c = cc[i];
       const PairContact& pc = cs.pairs[k0 + i];
@@ -658,17 +686,34 @@ void System::generic_contacts(NarrowStats& st) {
         if (j == i || inc_j != inc || cover == own || cj.status != ContactStatus::Contact ||
             !(cj.bed_area > 0.0))
           continue;
-        w = std::max(w, inside(t.pieces[cover], l) * std::min(1.0, cj.delta / c.delta));
+        // The covering row's overlap as it carries it: its non-bed part goes where its own
+        // feature is buried (share_plane_bed).
+        const double bed_j = cj.w_bed * cj.bed_ip / cj.bed_area;
+        const double kept = bed_j + (1.0 - buried(j)) * (cj.delta - bed_j);
+        w = std::max(w, inside(t.pieces[cover], l) * std::min(1.0, kept / c.delta));
       }
       return w;
     };
     for (std::uint32_t i = 0; i < nk; ++i) {
       CrustContact& c = cc[i];
-      if (done[i] || c.bed_area > 0.0) continue;
+      if (done[i] || !(c.w_bed < 1.0)) continue;
+      if (c.bed_area > 0.0) {
+        // Only onto the face whose band the covering piece holds (FaceSplit): the other
+        // piece's row over the same feature would otherwise yield to this one in turn.
+        const PairContact& pc = cs.pairs[k0 + i];
+        const Piece& own = c.ref_b ? tb.pieces[pc.pb] : ta.pieces[pc.pa];
+        if (own.face_split[c.ref_b ? c.face_b : c.face_a].along < 0) continue;
+      }
       const double w = covered(i);
       if (!(w > 0.0)) continue;
       held[i] = 1.0 - w;
-      c.delta *= held[i];
+      if (c.bed_area > 0.0) {
+        const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
+        c.delta = bed + held[i] * (c.delta - bed);
+        c.moments = bed_and_kept(c.bed_moments, 1.0, c.moments, held[i]);
+      } else {
+        c.delta *= held[i];
+      }
       c.blend_torque *= held[i];
       c.blend_force *= held[i];
       if (!(c.delta > 0.0)) {

@@ -257,13 +257,16 @@ TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
   // The same box tilted by 0.03 rad about x (beyond the bed's tilt window: its lowest
   // edge, level, is a line bed), that edge sunk by 2 um into the cross's top and slid
   // from the second arm over the edge of the centre square into it. The force is k_n
-  // delta wherever the edge lies, as over one box, but for a spike within 0.7 um of the
-  // square's edge: there the edge meets the first arm's buried edge with a GJK normal
-  // between the two faces', the cross's face is the reference, and the two contacts are
-  // shared by the merge's normal-agreement weight only as that normal comes upright
-  // (measured: up to 1.19 k_n delta). Measured before one bed per plane and the burial
-  // of buried edges: 1.97 k_n delta within 70 um of the square's edge (each piece
-  // pushed with the whole overlap).
+  // delta wherever the edge lies, as over one box, to 0.6 %: within 0.7 um of the square's
+  // edge the edge meets the first arm's buried edge with a GJK normal between the two
+  // faces', the cross's face is the reference, and the second arm's row, its line patch
+  // a sliver there, yields to the first arm's by as much as that row keeps (system.cpp,
+  // one_bed_per_plane's `covered`; measured: down to 0.9944 k_n delta). Measured before
+  // (session 18), when a row with a patch never yielded: a spike up to 1.21 k_n delta
+  // there (the two contacts shared by the merge's normal-agreement weight only as that
+  // normal came upright). Measured before one bed per plane and the burial of buried
+  // edges: 1.97 k_n delta within 70 um of the square's edge (each piece pushed with the
+  // whole overlap).
   const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
   const ParticleType box = make_composite_type("box", {small}, 2500.0);
@@ -282,8 +285,8 @@ TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
   }
   std::printf("tilted edge: F_z / k_n delta from %.6f (edge at y = %.4e) to %.6f (%.4e)\n",
               lo / kd, lo_y, hi / kd, hi_y);
-  EXPECT_NEAR(lo / kd, 1.0, 1e-3);
-  EXPECT_LT(hi / kd, 1.25);
+  EXPECT_NEAR(lo / kd, 1.0, 1e-2);
+  EXPECT_NEAR(hi / kd, 1.0, 1e-3);
 }
 
 TEST(Cross, EdgeLyingAcrossTheCentreSquareFeelsOneContact) {
@@ -350,6 +353,79 @@ TEST(Cross, BedOfATurnedCrossGrowsWithoutJumpsAsItsArmsTouch) {
               worst, kn * dz, worst_z, most, prev);
   EXPECT_GE(most, 3u);
   EXPECT_LT(worst, 2.0 * kn * dz) << "at a sink of " << worst_z;
+}
+
+TEST(Cross, EdgeOnTheSeamKeepsItsYieldAsItsPatchAppears) {
+  // Seed 21 of CrossSettling/PouredColumn at 5.141 s: cross 9 (the probe) under cross 3
+  // (the base), in their relative pose from that checkpoint, its arm 1 tilted 0.11 rad
+  // from cross 3's bottom with an edge on the seam of cross 3's centre square. The row of
+  // the two arms 1 is a point contact there, which yields to the row of cross 3's arm 0
+  // (system.cpp, one_bed_per_plane's `covered`). As its overlap passes 6.1 nm the row
+  // grows a patch of 7.3e-8 m^2 with bed weight 0. Pressed along that row's normal from
+  // 6 nm out to 6 nm in, in steps of 0.05 nm, the force may change between two steps by
+  // no more than the two rows' stiffness allows (2 k_n ds), with 1.5 x slack. Measured
+  // before, when only rows with an empty patch yielded: a step of 4.4 nm k_n (88 k_n ds)
+  // as the patch appeared, and that pile vibrated at about 40 kHz for ever; now 1.0 k_n ds.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const Vec3 at(-0.0079734110249650349, 0.00069254141942604996, -0.0030366317360672611);
+  const Quat q = Quat(-0.68361356890974845, -0.037475731426247154, -0.04045305480677544,
+                      0.72775793249771226).normalized();
+  const Vec3 n = Vec3(0.00766, 0.0, 1.0).normalized();  // the row's normal, cross 3's frame
+  const double kn = 4.5e5, ds = 5e-11;
+  double prev = 0.0, worst = 0.0, worst_s = 0.0, f_in = 0.0;
+  std::size_t most = 0;
+  for (int i = 0; i <= 240; ++i) {
+    const double s = -6e-9 + i * ds;
+    const System sys = probe_system(cross, cross, at + s * n, q);
+    const double fz = sys.store.f[sys.store.index_of_id[1]].z();
+    most = std::max(most, sys.contacts.active_pair_count());
+    if (i > 0 && std::abs(fz - prev) > worst) worst = std::abs(fz - prev), worst_s = s;
+    prev = f_in = fz;
+  }
+  std::printf("edge on the seam pressed in: largest force step %.3e N (k_n ds = %.3e N) at %.3e m; "
+              "up to %zu piece pairs touching; final force %.3e N\n",
+              worst, kn * ds, worst_s, most, f_in);
+  EXPECT_EQ(most, 2u);
+  EXPECT_LT(f_in, 0.0);  // pushed away from cross 3, downwards
+  EXPECT_LT(worst, 3.0 * kn * ds) << "at " << worst_s << " m";
+}
+
+TEST(Cross, FaceOnFaceWithACornerRowDoesNoWorkAroundALoop) {
+  // Seed 1 of CrossSettling/PouredColumn at 5.09 s (with session 19's yield): cross 17 (the
+  // probe) face down on cross 5 (the base), turned 0.07 rad, in their relative pose from
+  // that checkpoint. Three arm pairs hold one bed; the fourth touches at a corner, 1.5 nm
+  // deep, with an empty patch, and yields to its neighbour as the two overlaps cross
+  // (system.cpp, one_bed_per_plane's `covered`). Its faces' overlap must count in the bed's
+  // area whether it touches or not (idle_overlap), or the bed's force jumps by the area's
+  // change. The elastic work around loops of sink (0.1 nm) and tilt (1e-8 rad) about
+  // either axis, by the midpoint rule in 400 steps, each a fresh force evaluation: net over
+  // gross below 1e-6. Measured before: 1.6e-2 and 2.6e-2 (a 20 % force step as the corner
+  // row came and went), and that pile vibrated at 1e-7 m/s for ever; now 2e-11 and 4e-10.
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const Vec3 at(-0.0018082906460166212, 0.0012608300556180084, 0.0029999956267827586);
+  const Quat q0 = Quat(-8.55253302647907e-06, 0.99935307301899923, -0.035964362556587887,
+                       4.8515130604553924e-07).normalized();
+  const int n = 400;
+  const double ds = 2.0 * 3.14159265358979323846 / n, sink = 1e-10, tilt = 1e-8;
+  for (const Vec3& axis : {Vec3::UnitX(), Vec3::UnitY()}) {
+    auto offset = [&](double s) { return std::pair{sink * std::cos(s), tilt * std::sin(s)}; };
+    double net = 0.0, gross = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const auto [z, a] = offset((i + 0.5) * ds);
+      const System sys = probe_system(cross, cross, at + Vec3(0.0, 0.0, z),
+                                      Quat(Eigen::AngleAxisd(a, axis)) * q0);
+      const std::size_t k = sys.store.index_of_id[1];
+      const auto [z0, a0] = offset(i * ds);
+      const auto [z1, a1] = offset((i + 1) * ds);
+      const double dw = sys.store.f[k].z() * (z1 - z0) + sys.store.t[k].dot(axis) * (a1 - a0);
+      net += dw;
+      gross += std::abs(dw);
+    }
+    std::printf("face on face, corner row, tilt about (%g, %g): net work %.3e J, gross %.3e J, "
+                "ratio %.2e\n", axis.x(), axis.y(), net, gross, net / gross);
+    EXPECT_GT(gross, 0.0);
+    EXPECT_LT(std::abs(net), 1e-6 * gross);
+  }
 }
 
 }  // namespace
