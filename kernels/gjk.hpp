@@ -488,6 +488,9 @@ struct CrustContact {
   Vec3 point = Vec3::Zero();   // contact point C, world [m]
   PatchMoments moments;        // patch second moment about C [m^2]; 0 for a point contact
   double w_bed = 0.0;          // weight of the patch's bed overlap in delta (contact_patch.hpp)
+  // The part of delta that the patch's bed and line bed carry (apply_patch); the rest,
+  // delta - patch_part, is the point rule's (the closest points'). 0 for a point contact.
+  double patch_part = 0.0;
   // The bed of a face-to-face contact (delta's bed part is w_bed bed_ip / bed_area): its
   // integral of p+ [m^3] and overlap area [m^2] (0: the faces face each other but their
   // patch is empty), and its part of `moments` (weighted by w_bed).

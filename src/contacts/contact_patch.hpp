@@ -860,6 +860,7 @@ inline double apply_patch(const PatchGeometry& g, const LinePart& line, double w
     // packing): the weights below are exactly 1 and 0 (and wd's gradient 0).
     c.point = g.point;
     c.delta = g.mean_p;
+    c.patch_part = c.delta;
     c.moments = g.moments;
     return ub;
   }
@@ -885,6 +886,7 @@ inline double apply_patch(const PatchGeometry& g, const LinePart& line, double w
     c.blend_torque += wl * line.tan_torque + (line.point - c.point).cross(f_inc);
   }
   c.delta = delta;
+  c.patch_part = fb + fl;
   // The bed's torques spread over the whole overlap polygon; a tilted patch's over its
   // weights only (area moments there would damp a bar falling over about its edge).
   // The line bed's own moments (weight wl) on top: where the face is tilted beyond the
@@ -1127,6 +1129,7 @@ inline constexpr double kRefTieBand = 0.01;
   const double fa = sig * pa.delta, fb = (1.0 - sig) * pb.delta;
   c.patch = true;
   c.delta = fa + fb;
+  c.patch_part = sig * pa.patch_part + (1.0 - sig) * pb.patch_part;
   c.point = c.delta > 0.0 ? Vec3((fa * pa.point + fb * pb.point) / c.delta)
                           : Vec3(sig * pa.point + (1.0 - sig) * pb.point);
   auto mix = [sig](const PatchMoments& a, const PatchMoments& b) {

@@ -638,38 +638,39 @@ void System::generic_contacts(NarrowStats& st) {
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
     auto buried = [&](std::uint32_t i) { return buried_in_other_piece(cc[i], cs.pairs[k0 + i], ta, tb); };
-    // A row whose patch is empty because its incident feature lies over the band of its
-    // reference face that another piece of the reference body covers (FaceSplit: the
-    // cross's centre square) is a point contact there that the covering piece's row
-    // carries already, as a bed, a line or a point of its patch. It yields to that row by
+    // A row whose point lies over the band of its reference face that another piece of the
+    // reference body covers (FaceSplit: the cross's centre square), or over its own face
+    // inside that other piece, is a point contact there that the covering piece's row
+    // carries already, as a bed, a line or a point of its patch. Its point rule's part of
+    // the overlap (delta - patch_part: all of it for an empty patch) yields to that row by
     // a smoothstep of how deep its point lies in the covering piece (1 inside, 0 one
     // crust outside) times min(1, the covering row's overlap / its own; that row's non-bed
     // part as kept where its feature is buried, so that no row yields to a buried edge):
-    // all of it where the covering row holds the same feature as deep, nothing where no such row is in
-    // contact (an edge at the rim of the face, measured in seed 12: yielding there made
-    // a bang-bang force and a pile rocking at 1e-4 m/s). The merge below leaves it out by
-    // the same weight. Measured before (seed 2 of CrossSettling/PouredColumn with this
-    // session's narrow-phase rounding): an arm's edge lying across another cross's centre
-    // square at 0.05 rad felt the line bed of the covering arm's row and this row's GJK
-    // point on top, the merge sharing them by where their points lay (0.5 mm apart, one
-    // in the square and one not); that pair's contacts did +4.8e-13 J of work per 0.05 s
-    // and the pile crept at 9e-8 m/s for ever.
-    // A row whose patch is not empty but not all bed (bed weight below 1: faces 1e-3 to
-    // 0.1 rad apart and beyond), on a reference face with such a band, yields the same way
-    // with its non-bed part (its point and line parts, their weights' gradients and
-    // moments); its bed part stays, as in the plane's bed. On the covering piece's own
-    // face it does not: there its patch is the contact, and the two rows must not yield
-    // to each other. (Without the covering row's burial in the weight, a box's edge tilted
-    // 0.03 rad lying over the centre square's edge yielded to the first arm's buried edge
-    // and felt 0.03 k_n delta, Cross.TiltedEdgeCrossingTheSeamFeelsOneContact.) Measured
-    // before, where only rows with an empty patch yielded (seed 21
-    // of CrossSettling/PouredColumn, from 5.14 s): an arm tilted 0.11 rad under another
-    // cross, its edge on the seam of that cross's centre square, had a patch (faces'
-    // overlap 7.3e-8 m^2, bed weight 0) whenever its overlap passed 6.1 nm, its p+ reaching
-    // past the band, and none below; each time the
-    // yield switched off and on, its force jumped by k_n 4.4 nm, that row did +4.2e-11 J of
-    // net work per 0.02 s and the pile vibrated at about 40 kHz, 1e-6 m/s mean, for ever.
-    // Now it rests from there at 1.1e-12 m/s mean.
+    // all of it where the covering row holds the same feature as deep, nothing where no
+    // such row is in contact (an edge at the rim of the face, measured in seed 12:
+    // yielding there made a bang-bang force and a pile rocking at 1e-4 m/s). Its bed and
+    // line bed (patch_part: the patch's overlap off the band) stay. The merge below leaves
+    // it out by the part yielded. Measured before:
+    // - (seed 2 of CrossSettling/PouredColumn under an earlier narrow-phase rounding) an
+    //   arm's edge lying across another cross's centre square at 0.05 rad felt the line
+    //   bed of the covering arm's row and this row's GJK point on top, the merge sharing
+    //   them by where their points lay (0.5 mm apart, one in the square and one not); that
+    //   pair's contacts did +4.8e-13 J of work per 0.05 s and the pile crept at 9e-8 m/s;
+    // - (session 18, seed 21, from 5.14 s) only rows with an empty patch yielded: an arm
+    //   tilted 0.11 rad under another cross, its edge on the seam of that cross's centre
+    //   square, had a patch (faces' overlap 7.3e-8 m^2, bed weight 0, p+ reaching past the
+    //   band) whenever its overlap passed 6.1 nm and none below; each time the yield
+    //   switched off and on, its force jumped by k_n 4.4 nm, that row did +4.2e-11 J of net
+    //   work per 0.02 s and the pile vibrated at about 40 kHz, 1e-6 m/s mean, for ever (now
+    //   at rest from there, 1.1e-12 m/s mean; Cross.EdgeOnTheSeamKeepsItsYieldAsItsPatch-
+    //   Appears);
+    // - (session 19) with a row's line bed yielding too (seed 44): an arm's long edge lying
+    //   level across another cross's centre, its point in the centre square, lost its line
+    //   over the second arm; that row's forces did net work of 73 % of their gross and the
+    //   pile vibrated at 3e-5 m/s;
+    // - without the covering row's burial in the weight, a box's edge tilted 0.03 rad over
+    //   the centre square's edge yielded to the first arm's buried edge and felt 0.03 k_n
+    //   delta (Cross.TiltedEdgeCrossingTheSeamFeelsOneContact).
     auto covered = [&](std::uint32_t i) {
       const CrustContact& c = cc[i];
       const PairContact& pc = cs.pairs[k0 + i];
@@ -697,25 +698,19 @@ void System::generic_contacts(NarrowStats& st) {
     for (std::uint32_t i = 0; i < nk; ++i) {
       CrustContact& c = cc[i];
       if (done[i] || !(c.w_bed < 1.0)) continue;
-      if (c.bed_area > 0.0) {
-        // Only onto the face whose band the covering piece holds (FaceSplit): the other
-        // piece's row over the same feature would otherwise yield to this one in turn.
-        const PairContact& pc = cs.pairs[k0 + i];
-        const Piece& own = c.ref_b ? tb.pieces[pc.pb] : ta.pieces[pc.pa];
-        if (own.face_split[c.ref_b ? c.face_b : c.face_a].along < 0) continue;
-      }
       const double w = covered(i);
       if (!(w > 0.0)) continue;
       held[i] = 1.0 - w;
       if (c.bed_area > 0.0) {
-        const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
-        c.delta = bed + held[i] * (c.delta - bed);
-        c.moments = bed_and_kept(c.bed_moments, 1.0, c.moments, held[i]);
+        // (held: the part of the whole overlap kept, for the merge below.)
+        const double before = c.delta;
+        c.delta = c.patch_part + held[i] * (c.delta - c.patch_part);
+        held[i] = c.delta / before;
       } else {
         c.delta *= held[i];
+        c.blend_torque *= held[i];
+        c.blend_force *= held[i];
       }
-      c.blend_torque *= held[i];
-      c.blend_force *= held[i];
       if (!(c.delta > 0.0)) {
         c.status = ContactStatus::Separated;
         done[i] = true;
@@ -951,8 +946,13 @@ void System::generic_contacts(NarrowStats& st) {
       for (std::uint32_t k = k0; k < k1; ++k) emit(k, 1.0);
       continue;
     }
-    double copies[kMaxPieces * kMaxPieces], held[kMaxPieces * kMaxPieces];
-    for (std::uint32_t k = k0; k < k1; ++k) copies[k - k0] = held[k - k0] = 1.0;
+    double copies[kMaxPieces * kMaxPieces], held[kMaxPieces * kMaxPieces],
+        point_part[kMaxPieces * kMaxPieces];
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      const CrustContact& c = cc[k - k0];
+      copies[k - k0] = held[k - k0] = 1.0;
+      point_part[k - k0] = c.delta > 0.0 ? std::clamp((c.delta - c.patch_part) / c.delta, 0.0, 1.0) : 0.0;
+    }
     one_bed_per_plane(cc, k0, k1, ta, tb, held);
     for (std::uint32_t k2 = k0 + 1; k2 < k1; ++k2) {
       const CrustContact& c2 = cc[k2 - k0];
@@ -967,8 +967,14 @@ void System::generic_contacts(NarrowStats& st) {
         // Sharing a bed by a weight of where its point lies made the forces
         // non-conservative (measured: two crosses leaning face to face crept for ever
         // at 1e-5 m/s in a poured column). (Tested first: the shared region's depth
-        // costs four point-in-piece tests.)
-        const double bed_free = (1.0 - c1.w_bed) * (1.0 - c2.w_bed);
+        // costs four point-in-piece tests.) The same holds for a line bed (its edge
+        // clipped to the same strips): only the rows' point rules' parts of their overlaps
+        // (delta - patch_part) are shared. Measured before, when line beds were shared
+        // as points (bed weight 0): an arm's long edge lying level across another cross's
+        // centre (seed 44 of the poured column under session 19's first yield) felt a
+        // force field whose work around a loop of 10 nm of sink and 1e-5 rad of tilt was
+        // 14 % of its gross work, and that cross rocked on the edge at 3e-5 m/s for ever.
+        const double bed_free = point_part[k - k0] * point_part[k2 - k0];
         if (!(bed_free > 0.0)) continue;
         const PairContact &p1 = cs.pairs[k], &p2 = cs.pairs[k2];
         double phi = 0.0;

@@ -257,16 +257,15 @@ TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
   // The same box tilted by 0.03 rad about x (beyond the bed's tilt window: its lowest
   // edge, level, is a line bed), that edge sunk by 2 um into the cross's top and slid
   // from the second arm over the edge of the centre square into it. The force is k_n
-  // delta wherever the edge lies, as over one box, to 0.6 %: within 0.7 um of the square's
-  // edge the edge meets the first arm's buried edge with a GJK normal between the two
-  // faces', the cross's face is the reference, and the second arm's row, its line patch
-  // a sliver there, yields to the first arm's by as much as that row keeps (system.cpp,
-  // one_bed_per_plane's `covered`; measured: down to 0.9944 k_n delta). Measured before
-  // (session 18), when a row with a patch never yielded: a spike up to 1.21 k_n delta
-  // there (the two contacts shared by the merge's normal-agreement weight only as that
-  // normal came upright). Measured before one bed per plane and the burial of buried
-  // edges: 1.97 k_n delta within 70 um of the square's edge (each piece pushed with the
-  // whole overlap).
+  // delta wherever the edge lies, as over one box, to 1e-6. Within 0.7 um of the
+  // square's edge the box's edge meets the first arm's buried edge: that row is GJK's
+  // point there, and its point rule's part yields to the second arm's line bed
+  // (system.cpp, one_bed_per_plane's `covered`), which the merge no longer shares as a
+  // point. Measured before (session 18), when a row with a patch never yielded and the
+  // merge shared line beds as points: a spike up to 1.21 k_n delta there (the two
+  // contacts shared by the merge's normal-agreement weight only as GJK's normal came
+  // upright). Measured before one bed per plane and the burial of buried edges: 1.97 k_n
+  // delta within 70 um of the square's edge (each piece pushed with the whole overlap).
   const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   Piece small = box_piece(Vec3(0.8e-3, 0.8e-3, 0.5e-3), 0.05e-3);
   const ParticleType box = make_composite_type("box", {small}, 2500.0);
@@ -285,8 +284,8 @@ TEST(Cross, TiltedEdgeCrossingTheSeamFeelsOneContact) {
   }
   std::printf("tilted edge: F_z / k_n delta from %.6f (edge at y = %.4e) to %.6f (%.4e)\n",
               lo / kd, lo_y, hi / kd, hi_y);
-  EXPECT_NEAR(lo / kd, 1.0, 1e-2);
-  EXPECT_NEAR(hi / kd, 1.0, 1e-3);
+  EXPECT_NEAR(lo / kd, 1.0, 1e-5);
+  EXPECT_NEAR(hi / kd, 1.0, 1e-5);
 }
 
 TEST(Cross, EdgeLyingAcrossTheCentreSquareFeelsOneContact) {
@@ -426,6 +425,42 @@ TEST(Cross, FaceOnFaceWithACornerRowDoesNoWorkAroundALoop) {
     EXPECT_GT(gross, 0.0);
     EXPECT_LT(std::abs(net), 1e-6 * gross);
   }
+}
+
+TEST(Cross, EdgeLevelAcrossACentreDoesNoWorkAroundALoop) {
+  // Seed 44 of CrossSettling/PouredColumn at 5.13 s (under a first version of session 19's
+  // yield): cross 24 (the probe) lying on the long top edge of cross 0's first arm (the
+  // base), in their relative pose from that checkpoint, that edge level across cross 24's
+  // centre square, its faces 0.31 rad from cross 24's. Two line beds: over cross 24's first
+  // arm (the centre square included) and over its second arm's strips beside it. The
+  // elastic work around a loop of sink (10 nm) and tilt about the base's y axis (1e-5 rad,
+  // the edge's slope over the face), midpoint rule in 1600 steps, each a fresh force
+  // evaluation: net over gross below 1e-5. Measured before, when the merge shared the two
+  // line beds as points by where their centroids lay: 0.14, and that cross rocked on the
+  // edge at 3e-5 m/s for ever; now 1e-7 (a single arm on either arm alone: 1e-7 too).
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const Vec3 at(0.0086730710540410105, -0.0013696976374820281, 0.0029296580501509202);
+  const Quat q0 = Quat(0.81388187253543842, 0.12813744774511898, -0.088141002410707034,
+                       0.55982877358850647).normalized();
+  const int n = 1600;
+  const double ds = 2.0 * 3.14159265358979323846 / n, sink = 1e-8, tilt = 1e-5;
+  auto offset = [&](double s) { return std::pair{sink * std::cos(s), tilt * std::sin(s)}; };
+  double net = 0.0, gross = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const auto [z, a] = offset((i + 0.5) * ds);
+    const System sys = probe_system(cross, cross, at + Vec3(0.0, 0.0, z),
+                                    Quat(Eigen::AngleAxisd(a, Vec3::UnitY())) * q0);
+    const std::size_t k = sys.store.index_of_id[1];
+    const auto [z0, a0] = offset(i * ds);
+    const auto [z1, a1] = offset((i + 1) * ds);
+    const double dw = sys.store.f[k].z() * (z1 - z0) + sys.store.t[k].y() * (a1 - a0);
+    net += dw;
+    gross += std::abs(dw);
+  }
+  std::printf("edge level across a centre: net work %.3e J, gross %.3e J, ratio %.2e\n", net, gross,
+              net / gross);
+  EXPECT_GT(gross, 0.0);
+  EXPECT_LT(std::abs(net), 1e-5 * gross);
 }
 
 }  // namespace
