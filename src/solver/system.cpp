@@ -637,7 +637,13 @@ void System::generic_contacts(NarrowStats& st) {
       plane_b[i] = tb.pieces[pc.pb].face_plane[c.face_b];
     }
     const std::uint32_t a = cs.pairs[k0].a, b = cs.pairs[k0].b;
-    auto buried = [&](std::uint32_t i) { return buried_in_other_piece(cc[i], cs.pairs[k0 + i], ta, tb); };
+    // (Each row's burial once: `covered` asks it of every covering candidate.)
+    double burial[kMaxPieces * kMaxPieces];
+    for (std::uint32_t i = 0; i < nk; ++i) burial[i] = -1.0;
+    auto buried = [&](std::uint32_t i) {
+      if (burial[i] < 0.0) burial[i] = buried_in_other_piece(cc[i], cs.pairs[k0 + i], ta, tb);
+      return burial[i];
+    };
     // A row whose point lies over the band of its reference face that another piece of the
     // reference body covers (FaceSplit: the cross's centre square), or over its own face
     // inside that other piece, is a point contact there that the covering piece's row
