@@ -389,6 +389,32 @@ TEST(Cross, EdgeOnTheSeamKeepsItsYieldAsItsPatchAppears) {
   EXPECT_LT(worst, 3.0 * kn * ds) << "at " << worst_s << " m";
 }
 
+// The elastic work on a cross (the probe) over a cross (the base, at the origin, flat)
+// around a loop of poses: at `at`, turned by q0, then sunk by sink cos s along z and tilted
+// by tilt sin s about the base's `axis`, s once around, by the midpoint rule in n steps,
+// each a fresh force evaluation (no friction history). Returns the net work; gross: the
+// sum of its steps' magnitudes.
+double pose_loop_work(const Vec3& at, const Quat& q0, double sink, double tilt, const Vec3& axis,
+                      int n, double& gross) {
+  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
+  const double ds = 2.0 * 3.14159265358979323846 / n;
+  auto offset = [&](double s) { return std::pair{sink * std::cos(s), tilt * std::sin(s)}; };
+  double net = 0.0;
+  gross = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const auto [z, a] = offset((i + 0.5) * ds);
+    const System sys = probe_system(cross, cross, at + Vec3(0.0, 0.0, z),
+                                    Quat(Eigen::AngleAxisd(a, axis)) * q0);
+    const std::size_t k = sys.store.index_of_id[1];
+    const auto [z0, a0] = offset(i * ds);
+    const auto [z1, a1] = offset((i + 1) * ds);
+    const double dw = sys.store.f[k].z() * (z1 - z0) + sys.store.t[k].dot(axis) * (a1 - a0);
+    net += dw;
+    gross += std::abs(dw);
+  }
+  return net;
+}
+
 TEST(Cross, FaceOnFaceWithACornerRowDoesNoWorkAroundALoop) {
   // Seed 1 of CrossSettling/PouredColumn at 5.09 s (with session 19's yield): cross 17 (the
   // probe) face down on cross 5 (the base), turned 0.07 rad, in their relative pose from
@@ -400,26 +426,12 @@ TEST(Cross, FaceOnFaceWithACornerRowDoesNoWorkAroundALoop) {
   // either axis, by the midpoint rule in 400 steps, each a fresh force evaluation: net over
   // gross below 1e-6. Measured before: 1.6e-2 and 2.6e-2 (a 20 % force step as the corner
   // row came and went), and that pile vibrated at 1e-7 m/s for ever; now 2e-11 and 4e-10.
-  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   const Vec3 at(-0.0018082906460166212, 0.0012608300556180084, 0.0029999956267827586);
   const Quat q0 = Quat(-8.55253302647907e-06, 0.99935307301899923, -0.035964362556587887,
                        4.8515130604553924e-07).normalized();
-  const int n = 400;
-  const double ds = 2.0 * 3.14159265358979323846 / n, sink = 1e-10, tilt = 1e-8;
-  for (const Vec3& axis : {Vec3::UnitX(), Vec3::UnitY()}) {
-    auto offset = [&](double s) { return std::pair{sink * std::cos(s), tilt * std::sin(s)}; };
-    double net = 0.0, gross = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const auto [z, a] = offset((i + 0.5) * ds);
-      const System sys = probe_system(cross, cross, at + Vec3(0.0, 0.0, z),
-                                      Quat(Eigen::AngleAxisd(a, axis)) * q0);
-      const std::size_t k = sys.store.index_of_id[1];
-      const auto [z0, a0] = offset(i * ds);
-      const auto [z1, a1] = offset((i + 1) * ds);
-      const double dw = sys.store.f[k].z() * (z1 - z0) + sys.store.t[k].dot(axis) * (a1 - a0);
-      net += dw;
-      gross += std::abs(dw);
-    }
+  for (const Vec3& axis : {Vec3(Vec3::UnitX()), Vec3(Vec3::UnitY())}) {
+    double gross = 0.0;
+    const double net = pose_loop_work(at, q0, 1e-10, 1e-8, axis, 400, gross);
     std::printf("face on face, corner row, tilt about (%g, %g): net work %.3e J, gross %.3e J, "
                 "ratio %.2e\n", axis.x(), axis.y(), net, gross, net / gross);
     EXPECT_GT(gross, 0.0);
@@ -438,25 +450,11 @@ TEST(Cross, EdgeLevelAcrossACentreDoesNoWorkAroundALoop) {
   // evaluation: net over gross below 1e-5. Measured before, when the merge shared the two
   // line beds as points by where their centroids lay: 0.14, and that cross rocked on the
   // edge at 3e-5 m/s for ever; now 1e-7 (a single arm on either arm alone: 1e-7 too).
-  const ParticleType cross = make_cross_type("cross", 0.027, 0.002, 0.003, 770.0);
   const Vec3 at(0.0086730710540410105, -0.0013696976374820281, 0.0029296580501509202);
   const Quat q0 = Quat(0.81388187253543842, 0.12813744774511898, -0.088141002410707034,
                        0.55982877358850647).normalized();
-  const int n = 1600;
-  const double ds = 2.0 * 3.14159265358979323846 / n, sink = 1e-8, tilt = 1e-5;
-  auto offset = [&](double s) { return std::pair{sink * std::cos(s), tilt * std::sin(s)}; };
-  double net = 0.0, gross = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const auto [z, a] = offset((i + 0.5) * ds);
-    const System sys = probe_system(cross, cross, at + Vec3(0.0, 0.0, z),
-                                    Quat(Eigen::AngleAxisd(a, Vec3::UnitY())) * q0);
-    const std::size_t k = sys.store.index_of_id[1];
-    const auto [z0, a0] = offset(i * ds);
-    const auto [z1, a1] = offset((i + 1) * ds);
-    const double dw = sys.store.f[k].z() * (z1 - z0) + sys.store.t[k].y() * (a1 - a0);
-    net += dw;
-    gross += std::abs(dw);
-  }
+  double gross = 0.0;
+  const double net = pose_loop_work(at, q0, 1e-8, 1e-5, Vec3::UnitY(), 1600, gross);
   std::printf("edge level across a centre: net work %.3e J, gross %.3e J, ratio %.2e\n", net, gross,
               net / gross);
   EXPECT_GT(gross, 0.0);
