@@ -708,10 +708,11 @@ void System::generic_contacts(NarrowStats& st) {
       if (!(w > 0.0)) continue;
       held[i] = 1.0 - w;
       if (c.bed_area > 0.0) {
-        // (held: the part of the whole overlap kept, for the merge below.)
+        // (held: the part of the whole overlap kept, for the merge below; a patch may
+        // touch with no overlap at all, a line bed out of reach.)
         const double before = c.delta;
         c.delta = c.patch_part + held[i] * (c.delta - c.patch_part);
-        held[i] = c.delta / before;
+        held[i] = before > 0.0 ? c.delta / before : 0.0;
       } else {
         c.delta *= held[i];
         c.blend_torque *= held[i];
