@@ -496,6 +496,8 @@ struct CrustContact {
   // patch is empty), and its part of `moments` (weighted by w_bed).
   double bed_ip = 0.0, bed_area = 0.0;
   PatchMoments bed_moments;
+  // delta's bed part, w_bed bed_ip / bed_area (where bed_area > 0).
+  double bed_part() const { return w_bed * bed_ip / bed_area; }
   // The torque on the incident core of a patch blending its bed, line bed and point rule,
   // per unit k_n [m^2] (contact_patch.hpp, apply_patch): the weights' gradients times the
   // parts' energies' differences; 0 elsewhere (its opposite acts on the reference core).

@@ -34,14 +34,6 @@ double quat_angle_bound(const Quat& a, const Quat& b) {
   const double c = std::sqrt(c2);
   return 2.0 * c + c * c2 / 6.0;
 }
-// A contact's patch moments with its bed's part `bed` scaled by f_bed and the rest (the
-// point's and the line's parts, their weights') by `keep`.
-PatchMoments bed_and_kept(const PatchMoments& bed, double f_bed, const PatchMoments& all, double keep) {
-  return PatchMoments{f_bed * bed.xx + keep * (all.xx - bed.xx), f_bed * bed.xy + keep * (all.xy - bed.xy),
-                      f_bed * bed.xz + keep * (all.xz - bed.xz), f_bed * bed.yy + keep * (all.yy - bed.yy),
-                      f_bed * bed.yz + keep * (all.yz - bed.yz), f_bed * bed.zz + keep * (all.zz - bed.zz)};
-}
-
 }  // namespace
 
 double System::min_contact_time(std::string* which) const {
@@ -558,7 +550,7 @@ void System::generic_contacts(NarrowStats& st) {
       c.blend_force *= keep * (1.0 - wd);
       c.w_bed = wd;
     } else {
-      const double bed = c.w_bed * c.bed_ip / c.bed_area;  // the bed's part of delta
+      const double bed = c.bed_part();
       c.delta = c.w_bed * c.bed_ip / area + keep * (c.delta - bed);
       // The bed's tangential force: the union's area and mean (contact_patch.hpp,
       // ref_edges_add).
@@ -566,7 +558,12 @@ void System::generic_contacts(NarrowStats& st) {
       c.edge_k0 = pp * c.edge_k2;
       c.blend_force *= keep;
       c.blend_torque *= keep;  // the line's and the point's part (the bed's gradient: as kept)
-      c.moments = bed_and_kept(c.bed_moments, c.bed_area / area, c.moments, keep);
+      const double fa = c.bed_area / area;
+      const PatchMoments& bm = c.bed_moments;
+      const PatchMoments& t = c.moments;  // the bed's part bm plus the weights' t - bm
+      c.moments = PatchMoments{fa * bm.xx + keep * (t.xx - bm.xx), fa * bm.xy + keep * (t.xy - bm.xy),
+                               fa * bm.xz + keep * (t.xz - bm.xz), fa * bm.yy + keep * (t.yy - bm.yy),
+                               fa * bm.yz + keep * (t.yz - bm.yz), fa * bm.zz + keep * (t.zz - bm.zz)};
     }
     if (!(c.delta > 0.0)) c.status = ContactStatus::Separated;
   };
@@ -575,7 +572,7 @@ void System::generic_contacts(NarrowStats& st) {
   // k0 .. k0 + nk that hold no bed of their own: those that do not touch, and those that
   // touch with an empty patch (box_faces_overlap_area; a row whose pieces' bounding
   // spheres are apart has none). Measured before, when a touching row with an empty patch
-  // counted no area (seed 1 of CrossSettling/PouredColumn with this session's yield, from
+  // counted no area (seed 1 of CrossSettling/PouredColumn with session 19's yield, from
   // 5.09 s): two crosses face on face, one bed over three arm pairs, the fourth touching
   // at a corner 1.5 nm deep with its faces' overlap 5.3e-6 m^2 outside the bed; as that
   // row yielded to the next (one_bed_per_plane's `covered`) and was left out, and came
@@ -695,8 +692,7 @@ void System::generic_contacts(NarrowStats& st) {
           continue;
         // The covering row's overlap as it carries it: its non-bed part goes where its own
         // feature is buried (share_plane_bed).
-        const double bed_j = cj.w_bed * cj.bed_ip / cj.bed_area;
-        const double kept = bed_j + (1.0 - buried(j)) * (cj.delta - bed_j);
+        const double kept = cj.bed_part() + (1.0 - buried(j)) * (cj.delta - cj.bed_part());
         w = std::max(w, inside(t.pieces[cover], l) * std::min(1.0, kept / c.delta));
       }
       return w;
@@ -981,14 +977,14 @@ void System::generic_contacts(NarrowStats& st) {
         // centre (seed 44 of the poured column under session 19's first yield) felt a
         // force field whose work around a loop of 10 nm of sink and 1e-5 rad of tilt was
         // 14 % of its gross work, and that cross rocked on the edge at 3e-5 m/s for ever.
-        const double bed_free = point_part[k - k0] * point_part[k2 - k0];
-        if (!(bed_free > 0.0)) continue;
+        const double shared_part = point_part[k - k0] * point_part[k2 - k0];
+        if (!(shared_part > 0.0)) continue;
         const PairContact &p1 = cs.pairs[k], &p2 = cs.pairs[k2];
         double phi = 0.0;
         if (p1.pa == p2.pa) phi = shared_weight(b, tb, p1.pb, p2.pb, c1.point, c2.point);
         if (p1.pb == p2.pb) phi = std::max(phi, shared_weight(a, ta, p1.pa, p2.pa, c1.point, c2.point));
         phi *= smoothstep01((cosn - kMergeCosZero) / (kMergeCos - kMergeCosZero));
-        phi *= bed_free * held[k - k0] * held[k2 - k0];
+        phi *= shared_part * held[k - k0] * held[k2 - k0];
         copies[k - k0] += phi;
         copies[k2 - k0] += phi;
       }
